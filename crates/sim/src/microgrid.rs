@@ -511,7 +511,7 @@ pub struct MgRunConfig {
     pub t_end: Option<f64>,
     /// Record interval (default: the scenario's).
     pub record_interval: Option<f64>,
-    /// Output directory (`microgrid.csv`, `measures.csv`, `run.mcap`, `summary.json`).
+    /// Output directory (`microgrid.csv`, `measures.csv`, `secondary.csv`, `run.mcap`, `summary.json`).
     pub out_dir: Option<PathBuf>,
 }
 
@@ -594,8 +594,10 @@ pub struct MgSummary {
 pub struct MgResult {
     /// The summary.
     pub summary: MgSummary,
-    /// Channels `microgrid` (v_i, i_i, vbar_i) and `measures`
-    /// (avg_error, dev_i, sharing_error).
+    /// Channels `microgrid` (v_i, i_i, vbar_i), `measures`
+    /// (avg_error, dev_i, sharing_error) and `secondary` (theta_i, rho_hat_i,
+    /// w_i, gamma_hat_i: the adaptive gains, the compensator's local error and
+    /// its output; zero for the conventional layer).
     pub memory: MemoryRecorder,
 }
 
@@ -687,9 +689,14 @@ pub fn run_microgrid(scn: &MicrogridScenario, cfg: &MgRunConfig) -> Result<MgRes
     let mut mcols = vec!["avg_error".to_owned()];
     mcols.extend((1..=n).map(|i| format!("dev_{i}")));
     mcols.push("sharing_error".to_owned());
+    let mut scols: Vec<String> = Vec::with_capacity(4 * n);
+    for name in ["theta", "rho_hat", "w", "gamma_hat"] {
+        scols.extend((1..=n).map(|i| format!("{name}_{i}")));
+    }
     let channels = [
         ChannelSpec::new("microgrid", cols),
         ChannelSpec::new("measures", mcols),
+        ChannelSpec::new("secondary", scols),
     ];
     let mut memory = MemoryRecorder::new();
     memory.start(&channels)?;
@@ -724,6 +731,12 @@ pub fn run_microgrid(scn: &MicrogridScenario, cfg: &MgRunConfig) -> Result<MgRes
     let v_ref = scn.spec.v_ref;
     let mut row = vec![0.0; 3 * n];
     let mut mrow = vec![0.0; n + 2];
+    let mut srow = vec![0.0; 4 * n];
+    let (bt, br) = (sys.block(3).start, sys.block(4).start);
+    let nbrs = sys.nbrs.clone();
+    let literal = scn.secondary.literal;
+    let (beta_c, beta_floor) = (scn.secondary.beta_c, scn.secondary.beta_floor);
+    let proposed = cfg.controller == MgController::Proposed;
     let mut ri = vec![0.0; n];
     let mut stats = Stats::default();
     let mut status = RunStatus::Completed;
@@ -762,6 +775,24 @@ pub fn run_microgrid(scn: &MicrogridScenario, cfg: &MgRunConfig) -> Result<MgRes
             }
             mrow[0] = row[..n].iter().sum::<f64>() / n as f64 - v_ref;
             mrow[n + 1] = sharing_error(&ri);
+            // Secondary-layer internals: ϑ_i, ρ̂_i, the compensator's local
+            // error w_i and its output γ̂_i (0 for the conventional layer).
+            let beta = {
+                let b = (-beta_c * t * t).exp();
+                if literal { b } else { b.max(beta_floor) }
+            };
+            for i in 0..n {
+                let s_i: f64 = nbrs[i].iter().map(|&(j, a)| a * (ri[j] - ri[i])).sum();
+                let w = (row[i] - v_ref) - s_i;
+                srow[i] = ys[bt + i];
+                srow[n + i] = ys[br + i];
+                srow[2 * n + i] = if proposed { w } else { 0.0 };
+                srow[3 * n + i] = if proposed {
+                    compensation(w, beta, ys[br + i]).unwrap_or(f64::INFINITY.copysign(w))
+                } else {
+                    0.0
+                };
+            }
             let mut rec = |ch: usize, vals: &[f64]| -> Result<(), SimError> {
                 memory.record(ch, t, vals)?;
                 for d in &mut disk {
@@ -769,7 +800,10 @@ pub fn run_microgrid(scn: &MicrogridScenario, cfg: &MgRunConfig) -> Result<MgRes
                 }
                 Ok(())
             };
-            if let Err(e) = rec(0, &row).and_then(|()| rec(1, &mrow)) {
+            if let Err(e) = rec(0, &row)
+                .and_then(|()| rec(1, &mrow))
+                .and_then(|()| rec(2, &srow))
+            {
                 failure = Some(e);
                 return ControlFlow::Break(());
             }

@@ -128,24 +128,59 @@ fn multiplicative_mask_blows_up_the_observer() {
     assert!(t < 0.01, "passes 1 kV only at t = {t}");
 }
 
-/// The issue's criterion: the literal compensator (β = exp(−0.1 t²), no
-/// floor) also runs to 20 s and its bus voltages agree with the default
-/// within 10 mV.
+/// Largest |ΔV_i| between two runs' recorded bus voltages over [t0, t1]:
+/// (value, time, 1-based DG).
+fn max_bus_difference(a: &MgResult, b: &MgResult, t0: f64, t1: f64) -> (f64, f64, usize) {
+    let (ca, cb) = (
+        a.memory.channel("microgrid").unwrap(),
+        b.memory.channel("microgrid").unwrap(),
+    );
+    assert_eq!(ca.len(), cb.len());
+    let mut worst = (0.0_f64, 0.0, 0);
+    for i in 1..=4 {
+        let (x, y) = (
+            ca.column(&format!("v_{i}")).unwrap(),
+            cb.column(&format!("v_{i}")).unwrap(),
+        );
+        for k in 0..x.len() {
+            assert!((ca.t[k] - cb.t[k]).abs() < 1e-9);
+            if ca.t[k] >= t0 && ca.t[k] <= t1 && (x[k] - y[k]).abs() > worst.0 {
+                worst = ((x[k] - y[k]).abs(), ca.t[k], i);
+            }
+        }
+    }
+    worst
+}
+
+/// Counterexample to the issue's claim (taken from the spec's "bus voltages
+/// change by about 1 mV") that the literal compensator, β = exp(−0.1 t²) with
+/// no floor, gives bus voltages within 10 mV of the default β = max(exp(−0.1
+/// t²), 0.1).
 ///
-/// Ignored in CI: the literal law chatters (2.4·10⁶ steps, ≈ 95 s in release
-/// and in the test profile alike). Measured (docs/microgrid.md): it completes,
-/// but the difference grows with the attack, 15 mV at 8 s, 20 mV at 13 s and
-/// 99 mV at 20 s (DG 1), so the 10 mV criterion does NOT hold on this model
-/// (boundary-layer steady error on 6–14 s, then both runs drift apart as the
-/// attacks outgrow the adaptive gains). Run with `cargo test --release -- --ignored literal`.
+/// What holds instead (docs/microgrid.md, "Literal compensator"): the
+/// literal law completes the 20 s run; while exp(ρ̂_i) exceeds the
+/// compensation each DG needs it slides, holding every bus voltage within
+/// 5 mV of its pre-attack value, and agrees with the default within the
+/// boundary layer's steady error (≤ 25 mV) up to 13.5 s; once the attacks
+/// outgrow exp(ρ̂) (DG 2, ≈ 13.9 s) it alternates between sliding and
+/// bursts of adaptation, and the two runs differ by up to ≈ 0.1 V over
+/// 14–20 s. A 10× smaller floor (0.01) does not close the gap (≈ 57 mV):
+/// the difference is a property of the law, not of the floor's size. The
+/// literal run is converged (measured: rtol = atol = 10⁻⁷, 2.8·10⁷ steps,
+/// agrees with this 10⁻⁶ run within 0.6 mV over the whole run).
+///
+/// Slow for a test (the literal law chatters: 2.4·10⁶ steps, ≈ 30 s in
+/// release on an idle machine).
 #[test]
-#[ignore = "≈ 95 s (chattering literal law); fails the 10 mV criterion: 99 mV measured, see docs/microgrid.md"]
-fn literal_compensator_agrees_with_default() {
+fn literal_compensator_differs_from_default_once_sliding_is_lost() {
     let scn = MicrogridScenario::case_study();
     let mut lit = scn.clone();
     lit.secondary.literal = true;
+    let mut small_floor = scn.clone();
+    small_floor.secondary.beta_floor = 0.01;
     let d = run(&scn, MgController::Proposed, 20.0, 0.01);
     let l = run(&lit, MgController::Proposed, 20.0, 0.01);
+    let f = run(&small_floor, MgController::Proposed, 20.0, 0.01);
     eprintln!(
         "literal: status {:?}, wall {:.2} s, {} steps (default {:.2} s, {} steps)",
         l.summary.status,
@@ -154,40 +189,68 @@ fn literal_compensator_agrees_with_default() {
         d.summary.wall_time_s,
         d.summary.integrator.stats.accepted
     );
-    assert!(
-        l.summary.status == RunStatus::Completed,
-        "{:?}",
-        l.summary.status
-    );
-    let (cd, cl) = (
-        d.memory.channel("microgrid").unwrap(),
-        l.memory.channel("microgrid").unwrap(),
-    );
-    assert_eq!(cd.len(), cl.len());
-    let diff = |t0: f64, t1: f64| {
-        let mut worst = (0.0_f64, 0.0, 0);
-        for i in 1..=4 {
-            let (a, b) = (
-                cd.column(&format!("v_{i}")).unwrap(),
-                cl.column(&format!("v_{i}")).unwrap(),
-            );
-            for k in 0..a.len() {
-                if cd.t[k] >= t0 && cd.t[k] <= t1 && (a[k] - b[k]).abs() > worst.0 {
-                    worst = ((a[k] - b[k]).abs(), cd.t[k], i);
-                }
-            }
-        }
-        worst
-    };
-    for (t0, t1) in [(0.0, 6.0), (6.0, 8.0), (8.0, 14.0), (14.0, 20.0)] {
-        eprintln!(
-            "literal vs default on [{t0}, {t1}]: (max |ΔV|, t, DG) = {:?}",
-            diff(t0, t1)
+    for r in [&d, &l, &f] {
+        assert!(
+            r.summary.status == RunStatus::Completed,
+            "{:?}",
+            r.summary.status
         );
     }
-    let worst = diff(0.0, 20.0).0;
-    eprintln!("literal vs default: max |ΔV| = {worst:.3e} V");
-    assert!(worst <= 0.010, "max |ΔV| = {worst}");
+    for (t0, t1) in [(0.0, 6.0), (6.0, 13.5), (13.5, 14.0), (14.0, 20.0)] {
+        eprintln!(
+            "[{t0}, {t1}]: literal vs default (max |ΔV|, t, DG) = {:?}; vs floor 0.01: {:?}",
+            max_bus_difference(&l, &d, t0, t1),
+            max_bus_difference(&l, &f, t0, t1)
+        );
+    }
+    // Before the attack the laws agree (both errors are ≈ 0).
+    assert!(max_bus_difference(&l, &d, 0.0, 6.0).0 < 1e-3);
+    // Sliding phase: the literal law holds the pre-attack voltages.
+    let cl = l.memory.channel("microgrid").unwrap();
+    let k6 = cl.t.iter().position(|&t| t >= 6.0 - 1e-9).unwrap();
+    let mut hold = 0.0_f64;
+    for i in 1..=4 {
+        let v = cl.column(&format!("v_{i}")).unwrap();
+        for k in k6..cl.len() {
+            if cl.t[k] <= 13.5 {
+                hold = hold.max((v[k] - v[k6]).abs());
+            }
+        }
+    }
+    eprintln!("literal: max |V_i(t) − V_i(6)| over [6, 13.5] = {hold:.2e} V");
+    assert!(hold < 5e-3, "{hold}");
+    // Mechanism, from the `secondary` channel: the literal w_i are ≈ 0 while
+    // it slides; DG 2 (attack 4e^{0.2t}) then loses sliding, w_2 leaves zero
+    // and ρ̂_2 adapts.
+    let sl = l.memory.channel("secondary").unwrap();
+    let max_w = |i: usize, t0: f64, t1: f64| {
+        let w = sl.column(&format!("w_{i}")).unwrap();
+        (0..sl.len())
+            .filter(|&k| sl.t[k] >= t0 && sl.t[k] <= t1)
+            .map(|k| w[k].abs())
+            .fold(0.0_f64, f64::max)
+    };
+    for i in 1..=4 {
+        assert!(max_w(i, 8.0, 13.5) < 5e-3, "w_{i}: {}", max_w(i, 8.0, 13.5));
+    }
+    assert!(max_w(2, 14.0, 20.0) > 0.1, "w_2: {}", max_w(2, 14.0, 20.0));
+    // The true statement: within the boundary layer's steady error until 13.5 s.
+    let sliding = max_bus_difference(&l, &d, 0.0, 13.5).0;
+    assert!(sliding < 0.025, "{sliding}");
+    // The claim as printed fails after sliding is lost, for either floor ...
+    let late = max_bus_difference(&l, &d, 14.0, 20.0).0;
+    let late_small = max_bus_difference(&l, &f, 14.0, 20.0).0;
+    assert!(
+        late > 0.010,
+        "literal and default agree within 10 mV: {late}"
+    );
+    assert!(
+        late_small > 0.010,
+        "floor 0.01 agrees within 10 mV: {late_small}"
+    );
+    // ... while both still regulate: every bus within 48 ± 0.5 V on 8–20 s.
+    assert!(l.summary.window.max_abs_deviation < 0.5);
+    assert!(late < 0.2, "{late}");
 }
 
 /// The attacked proposed run is converged in the integrator tolerance: a
