@@ -23,7 +23,7 @@ use serde::Serialize;
 use crate::SimError;
 use crate::closed_loop::{ClosedLoop, Layout};
 use crate::hull::HullProjector;
-use crate::integrate::{Method, Options, RosenbrockScheme, Solver, Stats, Status};
+use crate::integrate::{AutoLu, Method, Options, RosenbrockScheme, Solver, Stats, Status};
 use crate::metrics::containment_error_output;
 use crate::record::{
     ChannelSpec, CsvRecorder, McapRecorder, MemoryRecorder, Progress, Recorder, write_json_atomic,
@@ -513,7 +513,9 @@ pub fn run(
             opts = opts.h0(h.min(b - a));
         }
         let opts = opts.build()?;
-        let mut solver = Solver::new(method, layout.dim, &opts)?;
+        // Dense LU for small loops, faer's sparse LU on the Jacobian pattern for large ones.
+        let mut solver =
+            Solver::with_linear_solver(method, layout.dim, &opts, AutoLu::for_dim(layout.dim))?;
         let mut stop_reason: Option<RunStatus> = None;
         let outcome = solver.run(&mut model, a, b, &y, |t, ys| {
             // Segment boundaries are recorded once.

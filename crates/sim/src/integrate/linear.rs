@@ -2,31 +2,90 @@
 //!
 //! A Rosenbrock step solves several systems with the one matrix `(1/(hγ))·I − J`; the
 //! [`LinearSolver`] trait factorises that matrix once and solves in place. [`DenseLu`] is the
-//! dense partial-pivoting LU used up to a few hundred unknowns; a sparse LU (faer) can implement
-//! the same trait for large swarms.
+//! dense partial-pivoting LU used up to a few hundred unknowns; [`SparseLu`] (faer) serves large
+//! swarms on a sparse [`Jacobian`]; [`AutoLu`] chooses between them by dimension.
 
+use std::cell::RefCell;
+
+use faer::dyn_stack::{MemBuffer, MemStack};
+use faer::sparse::linalg::lu::{LuRef, NumericLu, SymbolicLu, factorize_symbolic_lu};
+use faer::sparse::{SparseColMatRef, SymbolicSparseColMatRef};
+use faer::{Conj, MatMut, Par};
 use nalgebra::DMatrix;
+
+use super::SparsityPattern;
 
 /// An `n × n` Jacobian `∂f/∂y`, written by analytic Jacobians and finite differences.
 ///
-/// Storage is dense column-major ([`DMatrix`]) today; the accessors do not expose the layout so
-/// that a sparse variant can be added behind them.
+/// Dense column-major storage ([`Jacobian::zeros`]) or compressed sparse columns on a fixed
+/// [`SparsityPattern`] ([`Jacobian::sparse`]); the accessors are the same for both. Writing a
+/// non-zero outside a sparse Jacobian's pattern does not panic: the value is dropped and
+/// [`Jacobian::outside_pattern`] reports it (the solver turns that into an error).
 #[derive(Clone, Debug, PartialEq)]
 pub struct Jacobian {
-    m: DMatrix<f64>,
+    storage: Storage,
+}
+
+#[derive(Clone, Debug, PartialEq)]
+enum Storage {
+    Dense(DMatrix<f64>),
+    Sparse {
+        n: usize,
+        col_ptr: Vec<usize>,
+        row_idx: Vec<usize>,
+        values: Vec<f64>,
+        outside: bool,
+    },
 }
 
 impl Jacobian {
-    /// The zero Jacobian of dimension `n`.
+    /// The zero Jacobian of dimension `n` (dense storage, `n²` values).
     pub fn zeros(n: usize) -> Self {
         Self {
-            m: DMatrix::zeros(n, n),
+            storage: Storage::Dense(DMatrix::zeros(n, n)),
+        }
+    }
+
+    /// The zero Jacobian on `pattern` (sparse storage, `nnz` values).
+    pub fn sparse(pattern: &SparsityPattern) -> Self {
+        let n = pattern.dim();
+        let mut col_ptr = Vec::with_capacity(n + 1);
+        let mut row_idx = Vec::with_capacity(pattern.nnz());
+        col_ptr.push(0);
+        for c in 0..n {
+            row_idx.extend_from_slice(pattern.column(c));
+            col_ptr.push(row_idx.len());
+        }
+        let nnz = row_idx.len();
+        Self {
+            storage: Storage::Sparse {
+                n,
+                col_ptr,
+                row_idx,
+                values: vec![0.0; nnz],
+                outside: false,
+            },
         }
     }
 
     /// Dimension `n`.
     pub fn dim(&self) -> usize {
-        self.m.nrows()
+        match &self.storage {
+            Storage::Dense(m) => m.nrows(),
+            Storage::Sparse { n, .. } => *n,
+        }
+    }
+
+    /// Whether the storage is sparse.
+    pub fn is_sparse(&self) -> bool {
+        matches!(self.storage, Storage::Sparse { .. })
+    }
+
+    /// Position of `(row, col)` in a sparse Jacobian's values.
+    #[inline]
+    fn position(col_ptr: &[usize], row_idx: &[usize], row: usize, col: usize) -> Option<usize> {
+        let (lo, hi) = (col_ptr[col], col_ptr[col + 1]);
+        row_idx[lo..hi].binary_search(&row).ok().map(|k| lo + k)
     }
 
     /// Sets entry `∂fᵢ/∂yⱼ` (`row = i`, `col = j`).
@@ -35,7 +94,22 @@ impl Jacobian {
     /// If an index is out of range.
     #[inline]
     pub fn set(&mut self, row: usize, col: usize, value: f64) {
-        self.m[(row, col)] = value;
+        match &mut self.storage {
+            Storage::Dense(m) => m[(row, col)] = value,
+            Storage::Sparse {
+                n,
+                col_ptr,
+                row_idx,
+                values,
+                outside,
+            } => {
+                assert!(row < *n && col < *n, "({row}, {col}) outside {n} x {n}");
+                match Self::position(col_ptr, row_idx, row, col) {
+                    Some(k) => values[k] = value,
+                    None => *outside |= value != 0.0,
+                }
+            }
+        }
     }
 
     /// Adds to entry `(row, col)`.
@@ -44,37 +118,119 @@ impl Jacobian {
     /// If an index is out of range.
     #[inline]
     pub fn add(&mut self, row: usize, col: usize, value: f64) {
-        self.m[(row, col)] += value;
+        match &mut self.storage {
+            Storage::Dense(m) => m[(row, col)] += value,
+            Storage::Sparse {
+                n,
+                col_ptr,
+                row_idx,
+                values,
+                outside,
+            } => {
+                assert!(row < *n && col < *n, "({row}, {col}) outside {n} x {n}");
+                match Self::position(col_ptr, row_idx, row, col) {
+                    Some(k) => values[k] += value,
+                    None => *outside |= value != 0.0,
+                }
+            }
+        }
     }
 
-    /// Entry `(row, col)`.
+    /// Entry `(row, col)` (zero outside a sparse pattern).
     ///
     /// # Panics
     /// If an index is out of range.
     #[inline]
     pub fn get(&self, row: usize, col: usize) -> f64 {
-        self.m[(row, col)]
+        match &self.storage {
+            Storage::Dense(m) => m[(row, col)],
+            Storage::Sparse {
+                n,
+                col_ptr,
+                row_idx,
+                values,
+                ..
+            } => {
+                assert!(row < *n && col < *n, "({row}, {col}) outside {n} x {n}");
+                Self::position(col_ptr, row_idx, row, col).map_or(0.0, |k| values[k])
+            }
+        }
     }
 
-    /// Sets every entry to zero.
+    /// Sets every entry to zero (and clears [`Jacobian::outside_pattern`]).
     pub fn fill_zero(&mut self) {
-        self.m.fill(0.0);
+        match &mut self.storage {
+            Storage::Dense(m) => m.fill(0.0),
+            Storage::Sparse {
+                values, outside, ..
+            } => {
+                values.fill(0.0);
+                *outside = false;
+            }
+        }
     }
 
-    /// The dense matrix.
-    pub fn as_dense(&self) -> &DMatrix<f64> {
-        &self.m
+    /// The dense matrix, `None` for sparse storage (see [`Jacobian::to_dense`]).
+    pub fn as_dense(&self) -> Option<&DMatrix<f64>> {
+        match &self.storage {
+            Storage::Dense(m) => Some(m),
+            Storage::Sparse { .. } => None,
+        }
     }
 
-    /// Column `col` as a mutable slice (dense storage is column-major).
-    pub(crate) fn column_mut(&mut self, col: usize) -> &mut [f64] {
+    /// A dense copy (allocates `n²`; for checks and small systems).
+    pub fn to_dense(&self) -> DMatrix<f64> {
+        match &self.storage {
+            Storage::Dense(m) => m.clone(),
+            Storage::Sparse {
+                n,
+                col_ptr,
+                row_idx,
+                values,
+                ..
+            } => {
+                let mut m = DMatrix::zeros(*n, *n);
+                for c in 0..*n {
+                    for k in col_ptr[c]..col_ptr[c + 1] {
+                        m[(row_idx[k], c)] = values[k];
+                    }
+                }
+                m
+            }
+        }
+    }
+
+    /// Column `col` as a mutable slice: `Some` for dense storage (column-major) only.
+    pub(crate) fn column_mut(&mut self, col: usize) -> Option<&mut [f64]> {
         let n = self.dim();
-        &mut self.m.as_mut_slice()[col * n..(col + 1) * n]
+        match &mut self.storage {
+            Storage::Dense(m) => Some(&mut m.as_mut_slice()[col * n..(col + 1) * n]),
+            Storage::Sparse { .. } => None,
+        }
+    }
+
+    /// The values of column `col` of a sparse Jacobian, in the pattern's row order.
+    pub(crate) fn sparse_column_mut(&mut self, col: usize) -> Option<&mut [f64]> {
+        match &mut self.storage {
+            Storage::Dense(_) => None,
+            Storage::Sparse {
+                col_ptr, values, ..
+            } => Some(&mut values[col_ptr[col]..col_ptr[col + 1]]),
+        }
+    }
+
+    /// Whether a non-zero was written outside a sparse Jacobian's pattern since the last
+    /// [`Jacobian::fill_zero`] (always `false` for dense storage).
+    pub fn outside_pattern(&self) -> bool {
+        matches!(self.storage, Storage::Sparse { outside: true, .. })
     }
 
     /// Whether every entry is finite.
     pub fn is_finite(&self) -> bool {
-        self.m.iter().all(|v| v.is_finite())
+        match &self.storage {
+            Storage::Dense(m) => m.iter().all(|v| v.is_finite()),
+            Storage::Sparse { values, .. } => values.iter().all(|v| v.is_finite()),
+        }
     }
 }
 
@@ -82,7 +238,8 @@ impl Jacobian {
 #[derive(Clone, Copy, Debug, PartialEq, thiserror::Error)]
 #[error("matrix shift*I - J is singular (zero or non-finite pivot in column {column})")]
 pub struct SingularMatrix {
-    /// 0-based column where elimination broke down.
+    /// 0-based column where elimination broke down ([`DenseLu`]), or the first non-finite
+    /// component of a probe solve ([`SparseLu`]; 0 when faer rejects the matrix outright).
     pub column: usize,
 }
 
@@ -97,6 +254,13 @@ pub trait LinearSolver {
     /// Overwrites `rhs` with the solution `x` of `(shift·I − J)·x = rhs`, using the last
     /// successful [`factor`](Self::factor).
     fn solve_in_place(&self, rhs: &mut [f64]);
+
+    /// Whether this solver wants the Jacobian stored sparse when the system declares a
+    /// [`SparsityPattern`] (the solver then allocates `nnz` values instead of `n²`).
+    fn prefers_sparse(&self, dim: usize) -> bool {
+        let _ = dim;
+        false
+    }
 }
 
 /// Dense LU with partial (row) pivoting on a preallocated column-major buffer.
@@ -124,8 +288,18 @@ impl LinearSolver for DenseLu {
             self.lu = vec![0.0; n * n];
             self.piv = vec![0; n];
         }
-        for (d, s) in self.lu.iter_mut().zip(jac.as_dense().as_slice()) {
-            *d = -s;
+        match jac.as_dense() {
+            Some(m) => {
+                for (d, s) in self.lu.iter_mut().zip(m.as_slice()) {
+                    *d = -s;
+                }
+            }
+            None => {
+                let m = jac.to_dense();
+                for (d, s) in self.lu.iter_mut().zip(m.as_slice()) {
+                    *d = -s;
+                }
+            }
         }
         for i in 0..n {
             self.lu[i * n + i] += shift;
@@ -195,6 +369,258 @@ impl LinearSolver for DenseLu {
                     *x -= u * bk;
                 }
             }
+        }
+    }
+}
+
+/// Sparse LU of `shift·I − J` with faer (COLAMD column ordering, partial row pivoting;
+/// simplicial or supernodal by faer's own threshold), for large systems whose Jacobian has a
+/// declared [`SparsityPattern`].
+///
+/// The structure of `shift·I − J` (the pattern plus the diagonal) and its symbolic
+/// factorisation are computed on the first [`LinearSolver::factor`] and reused while the
+/// Jacobian's structure stays the same; each factorisation then only redoes the numeric part.
+/// Cost per solve is proportional to the fill of the factors instead of `n²`.
+///
+/// References: T. A. Davis, J. R. Gilbert, S. I. Larimore, E. G. Ng, "A column approximate
+/// minimum degree ordering algorithm", ACM TOMS 30 (2004) 353–376; faer's sparse LU
+/// (`faer::sparse::linalg::lu`).
+pub struct SparseLu {
+    n: usize,
+    /// Structure of `shift·I − J`: the Jacobian's pattern with the diagonal added.
+    col_ptr: Vec<usize>,
+    row_idx: Vec<usize>,
+    values: Vec<f64>,
+    /// For each stored Jacobian value, its position in `values`.
+    from_jac: Vec<usize>,
+    /// Position of each diagonal entry in `values`.
+    diag: Vec<usize>,
+    /// The Jacobian structure the above was built for.
+    jac_col_ptr: Vec<usize>,
+    jac_row_idx: Vec<usize>,
+    symbolic: Option<SymbolicLu<usize>>,
+    numeric: NumericLu<usize, f64>,
+    factored: bool,
+    probe: Vec<f64>,
+    factor_mem: MemBuffer,
+    solve_mem: RefCell<MemBuffer>,
+}
+
+impl std::fmt::Debug for SparseLu {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("SparseLu")
+            .field("n", &self.n)
+            .field("nnz", &self.row_idx.len())
+            .field("factored", &self.factored)
+            .finish_non_exhaustive()
+    }
+}
+
+impl Default for SparseLu {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
+impl SparseLu {
+    /// An empty factorisation; structure and buffers are set up on the first factorisation.
+    pub fn new() -> Self {
+        Self {
+            n: 0,
+            col_ptr: Vec::new(),
+            row_idx: Vec::new(),
+            values: Vec::new(),
+            from_jac: Vec::new(),
+            diag: Vec::new(),
+            jac_col_ptr: Vec::new(),
+            jac_row_idx: Vec::new(),
+            symbolic: None,
+            numeric: NumericLu::new(),
+            factored: false,
+            probe: Vec::new(),
+            factor_mem: MemBuffer::new(faer::dyn_stack::StackReq::EMPTY),
+            solve_mem: RefCell::new(MemBuffer::new(faer::dyn_stack::StackReq::EMPTY)),
+        }
+    }
+
+    /// Stored entries of `shift·I − J` (pattern plus diagonal) of the last factorisation.
+    pub fn nnz(&self) -> usize {
+        self.row_idx.len()
+    }
+
+    /// Builds the structure of `shift·I − J` from the Jacobian's CSC structure.
+    fn set_structure(
+        &mut self,
+        n: usize,
+        jcp: &[usize],
+        jri: &[usize],
+    ) -> Result<(), SingularMatrix> {
+        self.n = n;
+        self.col_ptr.clear();
+        self.row_idx.clear();
+        self.from_jac.clear();
+        self.diag.clear();
+        self.col_ptr.push(0);
+        for c in 0..n {
+            let rows = &jri[jcp[c]..jcp[c + 1]];
+            let mut diag_done = false;
+            for &r in rows {
+                if !diag_done && r > c {
+                    self.diag.push(self.row_idx.len());
+                    self.row_idx.push(c);
+                    diag_done = true;
+                }
+                if r == c {
+                    self.diag.push(self.row_idx.len());
+                    diag_done = true;
+                }
+                self.from_jac.push(self.row_idx.len());
+                self.row_idx.push(r);
+            }
+            if !diag_done {
+                self.diag.push(self.row_idx.len());
+                self.row_idx.push(c);
+            }
+            self.col_ptr.push(self.row_idx.len());
+        }
+        self.values = vec![0.0; self.row_idx.len()];
+        self.jac_col_ptr = jcp.to_vec();
+        self.jac_row_idx = jri.to_vec();
+        let sym = SymbolicSparseColMatRef::new_checked(n, n, &self.col_ptr, None, &self.row_idx);
+        let symbolic = factorize_symbolic_lu(sym, Default::default())
+            .map_err(|_| SingularMatrix { column: 0 })?;
+        self.factor_mem = MemBuffer::new(
+            symbolic.factorize_numeric_lu_scratch::<f64>(Par::Seq, Default::default()),
+        );
+        self.solve_mem = RefCell::new(MemBuffer::new(
+            symbolic.solve_in_place_scratch::<f64>(1, Par::Seq),
+        ));
+        self.symbolic = Some(symbolic);
+        Ok(())
+    }
+}
+
+impl LinearSolver for SparseLu {
+    fn factor(&mut self, jac: &Jacobian, shift: f64) -> Result<(), SingularMatrix> {
+        self.factored = false;
+        let n = jac.dim();
+        let dense_copy;
+        let (jcp, jri, jv): (&[usize], &[usize], &[f64]) = match &jac.storage {
+            Storage::Sparse {
+                col_ptr,
+                row_idx,
+                values,
+                ..
+            } => (col_ptr, row_idx, values),
+            Storage::Dense(m) => {
+                // Dense input: every entry is structural (correct, but no sparsity to exploit).
+                let cp: Vec<usize> = (0..=n).map(|c| c * n).collect();
+                let ri: Vec<usize> = (0..n * n).map(|k| k % n).collect();
+                dense_copy = (cp, ri);
+                (&dense_copy.0, &dense_copy.1, m.as_slice())
+            }
+        };
+        if self.symbolic.is_none()
+            || self.n != n
+            || self.jac_col_ptr != jcp
+            || self.jac_row_idx != jri
+        {
+            self.set_structure(n, jcp, jri)?;
+        }
+        self.values.fill(0.0);
+        for (&pos, &v) in self.from_jac.iter().zip(jv) {
+            self.values[pos] = -v;
+        }
+        for &d in &self.diag {
+            self.values[d] += shift;
+        }
+        if self.values.iter().any(|v| !v.is_finite()) {
+            return Err(SingularMatrix { column: 0 });
+        }
+        let Some(symbolic) = self.symbolic.as_ref() else {
+            return Err(SingularMatrix { column: 0 });
+        };
+        let sym = SymbolicSparseColMatRef::new_checked(n, n, &self.col_ptr, None, &self.row_idx);
+        let a = SparseColMatRef::new(sym, &self.values);
+        let stack = MemStack::new(&mut self.factor_mem);
+        symbolic
+            .factorize_numeric_lu(&mut self.numeric, a, Par::Seq, stack, Default::default())
+            .map_err(|_| SingularMatrix { column: 0 })?;
+        self.factored = true;
+        // faer completes the numeric factorisation even with a zero pivot; a probe solve with
+        // b = 1 finds it (one extra solve per factorisation, no allocation).
+        let mut probe = std::mem::take(&mut self.probe);
+        probe.clear();
+        probe.resize(n, 1.0);
+        self.solve_in_place(&mut probe);
+        let bad = probe.iter().position(|v| !v.is_finite());
+        self.probe = probe;
+        if let Some(column) = bad {
+            self.factored = false;
+            return Err(SingularMatrix { column });
+        }
+        Ok(())
+    }
+
+    fn solve_in_place(&self, rhs: &mut [f64]) {
+        let (Some(symbolic), true) = (self.symbolic.as_ref(), self.factored) else {
+            return;
+        };
+        let lu = LuRef::new_unchecked(symbolic, &self.numeric);
+        let n = rhs.len();
+        let mat = MatMut::from_column_major_slice_mut(rhs, n, 1);
+        let mut mem = self.solve_mem.borrow_mut();
+        lu.solve_in_place_with_conj(Conj::No, mat, Par::Seq, MemStack::new(&mut mem));
+    }
+
+    fn prefers_sparse(&self, _dim: usize) -> bool {
+        true
+    }
+}
+
+/// Dense LU for small systems, sparse LU (faer) for large ones with a declared pattern: the
+/// default linear solver of the simulation driver.
+#[derive(Debug)]
+pub enum AutoLu {
+    /// [`DenseLu`].
+    Dense(DenseLu),
+    /// [`SparseLu`] (boxed: it is much larger than the dense variant).
+    Sparse(Box<SparseLu>),
+}
+
+impl AutoLu {
+    /// From this dimension on, [`AutoLu::for_dim`] picks the sparse LU.
+    pub const SPARSE_FROM: usize = 400;
+
+    /// Dense below [`AutoLu::SPARSE_FROM`] unknowns, sparse from there on.
+    pub fn for_dim(dim: usize) -> Self {
+        if dim >= Self::SPARSE_FROM {
+            Self::Sparse(Box::default())
+        } else {
+            Self::Dense(DenseLu::new())
+        }
+    }
+}
+
+impl LinearSolver for AutoLu {
+    fn factor(&mut self, jac: &Jacobian, shift: f64) -> Result<(), SingularMatrix> {
+        match self {
+            Self::Dense(l) => l.factor(jac, shift),
+            Self::Sparse(l) => l.factor(jac, shift),
+        }
+    }
+
+    fn solve_in_place(&self, rhs: &mut [f64]) {
+        match self {
+            Self::Dense(l) => l.solve_in_place(rhs),
+            Self::Sparse(l) => l.solve_in_place(rhs),
+        }
+    }
+
+    fn prefers_sparse(&self, dim: usize) -> bool {
+        match self {
+            Self::Dense(l) => l.prefers_sparse(dim),
+            Self::Sparse(l) => l.prefers_sparse(dim),
         }
     }
 }

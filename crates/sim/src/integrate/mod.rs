@@ -25,7 +25,10 @@
 //! Jacobians come from [`OdeSystem::jacobian`] when the system provides one, otherwise from
 //! forward differences: dense (`n` evaluations) or, when [`OdeSystem::sparsity`] gives a pattern,
 //! grouped by a Curtis–Powell–Reid column colouring (`#colours` evaluations). The linear algebra
-//! sits behind [`LinearSolver`] ([`DenseLu`] today; a sparse LU can be plugged in).
+//! sits behind [`LinearSolver`]: [`DenseLu`] (partial pivoting, `n³/3` per factorisation),
+//! [`SparseLu`] (faer, COLAMD ordering, symbolic factorisation reused; the Jacobian is then
+//! stored sparse on the pattern, `nnz` values instead of `n²`) and [`AutoLu`], which picks the
+//! sparse one from [`AutoLu::SPARSE_FROM`] unknowns on (the simulation driver's default).
 //!
 //! Error control uses the weighted RMS norm
 //! `‖e‖ = sqrt(1/n · Σ (eᵢ / (atolᵢ + rtol·max(|y₀ᵢ|, |y₁ᵢ|)))²)`; a step is accepted when
@@ -80,6 +83,8 @@
 //!   differential algebraic equations of index 1", BIT 45 (2005) 761–787.
 //! - Sparse finite-difference Jacobians: A. R. Curtis, M. J. D. Powell, J. K. Reid, "On the
 //!   estimation of sparse Jacobian matrices", J. Inst. Math. Appl. 13 (1974) 117–119.
+//! - Sparse LU ordering: T. A. Davis, J. R. Gilbert, S. I. Larimore, E. G. Ng, "A column
+//!   approximate minimum degree ordering algorithm", ACM TOMS 30 (2004) 353–376.
 
 mod linear;
 mod sparsity;
@@ -87,7 +92,7 @@ mod tableau;
 #[cfg(test)]
 mod tests;
 
-pub use self::linear::{DenseLu, Jacobian, LinearSolver, SingularMatrix};
+pub use self::linear::{AutoLu, DenseLu, Jacobian, LinearSolver, SingularMatrix, SparseLu};
 pub use self::sparsity::{ColumnColouring, SparsityPattern};
 
 use self::tableau::{DP_A, DP_C, DP_D, DP_E, MAX_STAGES, RosDense, RosTableau};
@@ -593,6 +598,7 @@ impl<L: LinearSolver> Solver<L> {
             Method::Rosenbrock(_) => MAX_STAGES,
         };
         let is_ros = ros.is_some();
+        let sparse_jac = linear.prefers_sparse(dim);
         let v = |len: usize| vec![0.0; len];
         Ok(Self {
             method,
@@ -610,7 +616,7 @@ impl<L: LinearSolver> Solver<L> {
             out: v(dim),
             stages: v(n_stages * dim),
             dense: v(2 * dim),
-            jac: Jacobian::zeros(if is_ros { dim } else { 0 }),
+            jac: Jacobian::zeros(if is_ros && !sparse_jac { dim } else { 0 }),
             ft: v(if is_ros { dim } else { 0 }),
             ypert: v(if is_ros { dim } else { 0 }),
             fpert: v(if is_ros { dim } else { 0 }),
@@ -680,6 +686,20 @@ impl<L: LinearSolver> Solver<L> {
             }
             let colouring = p.column_colouring();
             self.pattern = Some((p.clone(), colouring));
+        }
+        // Jacobian storage: sparse on the pattern when the linear solver asks for it (nnz
+        // values instead of n²), dense otherwise.
+        if self.ros.is_some() {
+            match &self.pattern {
+                Some((p, _)) if self.lin.prefers_sparse(n) => {
+                    self.jac = Jacobian::sparse(p);
+                }
+                _ => {
+                    if self.jac.is_sparse() || self.jac.dim() != n {
+                        self.jac = Jacobian::zeros(n);
+                    }
+                }
+            }
         }
         self.analytic = None;
         self.autonomous = system.is_autonomous();
@@ -1090,6 +1110,9 @@ impl<L: LinearSolver> Solver<L> {
         if self.analytic != Some(false) {
             self.jac.fill_zero();
             match system.jacobian(t, &self.y, &mut self.jac) {
+                // An analytic Jacobian that writes outside the declared sparsity pattern
+                // cannot be stored sparse: finite differences on the pattern take over.
+                Some(Ok(())) if self.jac.outside_pattern() => self.analytic = Some(false),
                 Some(Ok(())) => {
                     self.analytic = Some(true);
                     done = true;
@@ -1121,6 +1144,7 @@ impl<L: LinearSolver> Solver<L> {
                     &self.y,
                     &self.f,
                     &mut self.ypert,
+                    &mut self.fpert,
                     &mut self.jac,
                 )
                 .map_err(StepFail::Rhs)?,
@@ -1438,6 +1462,7 @@ fn fd_jacobian_dense<S: OdeSystem + ?Sized>(
     y: &[f64],
     f0: &[f64],
     ypert: &mut [f64],
+    fpert: &mut [f64],
     jac: &mut Jacobian,
 ) -> Result<(), S::Error> {
     ypert.copy_from_slice(y);
@@ -1445,10 +1470,17 @@ fn fd_jacobian_dense<S: OdeSystem + ?Sized>(
         let yj = y[j];
         ypert[j] = yj + fd_delta(yj);
         let d = ypert[j] - yj;
-        let col = jac.column_mut(j);
-        eval(system, stats, t, ypert, col)?;
-        for (c, f) in col.iter_mut().zip(f0) {
-            *c = (*c - f) / d;
+        if let Some(col) = jac.column_mut(j) {
+            eval(system, stats, t, ypert, col)?;
+            for (c, f) in col.iter_mut().zip(f0) {
+                *c = (*c - f) / d;
+            }
+        } else {
+            // Sparse storage without a pattern to colour by: difference column by column.
+            eval(system, stats, t, ypert, fpert)?;
+            for i in 0..f0.len() {
+                jac.set(i, j, (fpert[i] - f0[i]) / d);
+            }
         }
         ypert[j] = yj;
     }
@@ -1478,8 +1510,19 @@ fn fd_jacobian_coloured<S: OdeSystem + ?Sized>(
         eval(system, stats, t, ypert, fpert)?;
         for &j in group {
             let d = ypert[j] - y[j];
-            for &i in pattern.column(j) {
-                jac.set(i, j, (fpert[i] - f0[i]) / d);
+            let rows = pattern.column(j);
+            match jac.sparse_column_mut(j) {
+                // Sparse storage built on this pattern: write the column's values in order.
+                Some(vals) if vals.len() == rows.len() => {
+                    for (v, &i) in vals.iter_mut().zip(rows) {
+                        *v = (fpert[i] - f0[i]) / d;
+                    }
+                }
+                _ => {
+                    for &i in rows {
+                        jac.set(i, j, (fpert[i] - f0[i]) / d);
+                    }
+                }
             }
             ypert[j] = y[j];
         }
@@ -1530,7 +1573,9 @@ pub fn finite_difference_jacobian<S: OdeSystem + ?Sized>(
                 system, &mut stats, t, y, &f0, &mut ypert, &mut fpert, &mut jac, p, &colouring,
             )
         }
-        None => fd_jacobian_dense(system, &mut stats, t, y, &f0, &mut ypert, &mut jac),
+        None => fd_jacobian_dense(
+            system, &mut stats, t, y, &f0, &mut ypert, &mut fpert, &mut jac,
+        ),
     }
     .map_err(FdError::Rhs)?;
     Ok((jac, stats.rhs_evals))

@@ -901,7 +901,7 @@ fn banded_colouring_is_optimal_and_matches_dense_fd() {
         let (dense, evals_d) = finite_difference_jacobian(&mut sys, 0.4, &y, None).unwrap();
         assert_eq!(evals_c as usize, lower + upper + 1);
         assert_eq!(evals_d as usize, n);
-        let diff = (coloured.as_dense() - dense.as_dense()).amax();
+        let diff = (coloured.to_dense() - dense.to_dense()).amax();
         assert!(
             diff <= 1e-12,
             "band ({lower}, {upper}): max difference {diff}"
@@ -968,7 +968,7 @@ proptest! {
         let y: Vec<f64> = (0..n).map(|i| 0.2 * i as f64 - 1.0).collect();
         let (c, _) = finite_difference_jacobian(&mut sys, 0.0, &y, Some(&pattern)).unwrap();
         let (d, _) = finite_difference_jacobian(&mut sys, 0.0, &y, None).unwrap();
-        let diff = (c.as_dense() - d.as_dense()).amax();
+        let diff = (c.to_dense() - d.to_dense()).amax();
         prop_assert!(diff <= 1e-12, "difference {}", diff);
     }
 }
@@ -1023,4 +1023,141 @@ fn finite_time_blow_up_stops_cleanly() {
         assert!(o.y[0].is_finite() && o.y[0] > 1e3);
         assert!(o.stats.steps < 100_000, "{m:?}: {:?}", o.stats);
     }
+}
+
+/// Deterministic values in [−1, 1) (64-bit LCG, Knuth's MMIX constants).
+fn lcg_values(n: usize, seed: u64) -> Vec<f64> {
+    let mut s = seed;
+    (0..n)
+        .map(|_| {
+            s = s
+                .wrapping_mul(6_364_136_223_846_793_005)
+                .wrapping_add(1_442_695_040_888_963_407);
+            (s >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
+        })
+        .collect()
+}
+
+/// The sparse LU solves `(shift·I − J)x = b` on random sparse patterns (with and without
+/// structural diagonal entries) with a relative residual ≤ 1e-12·n, like the dense LU.
+#[test]
+fn sparse_lu_matches_dense_lu() {
+    for (k, n) in [1usize, 2, 7, 40, 150].into_iter().enumerate() {
+        let vals = lcg_values(4 * n + 8, 7 + k as u64);
+        let mut entries: Vec<(usize, usize)> = (0..3 * n)
+            .map(|q| {
+                (
+                    ((vals[q % vals.len()] + 1.0) * 0.5 * n as f64) as usize % n,
+                    (q * 7 + 3) % n,
+                )
+            })
+            .collect();
+        // Some diagonal entries structurally present, others only added by the shift.
+        entries.extend((0..n).step_by(2).map(|i| (i, i)));
+        let pattern = SparsityPattern::from_entries(n, entries).unwrap();
+        let mut sparse = Jacobian::sparse(&pattern);
+        let mut dense = Jacobian::zeros(n);
+        let mut q = 0;
+        for c in 0..n {
+            for &r in pattern.column(c) {
+                let v = vals[q % vals.len()] * 3.0;
+                q += 1;
+                sparse.set(r, c, v);
+                dense.set(r, c, v);
+            }
+        }
+        assert!(!sparse.outside_pattern());
+        assert_eq!(sparse.to_dense(), dense.to_dense());
+        let shift = 5.0 + n as f64 * 0.1;
+        let mut slu = SparseLu::new();
+        let mut dlu = DenseLu::new();
+        slu.factor(&sparse, shift).unwrap();
+        dlu.factor(&dense, shift).unwrap();
+        let b: Vec<f64> = (0..n).map(|i| (i as f64 * 0.37).sin() + 0.5).collect();
+        let (mut xs, mut xd) = (b.clone(), b.clone());
+        slu.solve_in_place(&mut xs);
+        dlu.solve_in_place(&mut xd);
+        let bn = b.iter().fold(0.0_f64, |m, v| m.max(v.abs()));
+        let m = dense.to_dense();
+        for i in 0..n {
+            let mut r = shift * xs[i];
+            for j in 0..n {
+                r -= m[(i, j)] * xs[j];
+            }
+            assert!(
+                (r - b[i]).abs() <= 1e-12 * n as f64 * bn.max(1.0),
+                "n = {n}: residual {} at row {i}",
+                r - b[i]
+            );
+            assert!((xs[i] - xd[i]).abs() <= 1e-10 * (1.0 + xd[i].abs()));
+        }
+        // Refactoring with new values reuses the structure.
+        sparse.fill_zero();
+        slu.factor(&sparse, 2.0).unwrap();
+        let mut x = b.clone();
+        slu.solve_in_place(&mut x);
+        for i in 0..n {
+            assert!((x[i] - b[i] / 2.0).abs() <= 1e-14 * (1.0 + b[i].abs()));
+        }
+    }
+}
+
+#[test]
+fn sparse_lu_reports_singular_and_out_of_pattern_writes() {
+    let pattern = SparsityPattern::from_entries(2, [(0, 0), (1, 1)]).unwrap();
+    let mut jac = Jacobian::sparse(&pattern);
+    jac.set(0, 0, 1.0);
+    jac.set(1, 1, 1.0);
+    let mut lu = SparseLu::new();
+    assert!(lu.factor(&jac, 1.0).is_err(), "shift·I − J = 0 is singular");
+    jac.set(0, 1, 0.0);
+    assert!(
+        !jac.outside_pattern(),
+        "a zero outside the pattern is harmless"
+    );
+    jac.set(0, 1, 2.0);
+    assert!(jac.outside_pattern());
+    assert_eq!(jac.get(0, 1), 0.0);
+    jac.fill_zero();
+    assert!(!jac.outside_pattern());
+    let mut nan = Jacobian::sparse(&pattern);
+    nan.set(1, 1, f64::NAN);
+    assert!(lu.factor(&nan, 1.0).is_err());
+}
+
+/// A stiff banded system of 600 unknowns: the Rosenbrock run with the sparse LU (sparse
+/// Jacobian storage, coloured differences) follows the dense-LU run to 1e-9, and AutoLu
+/// picks the sparse LU at this size.
+#[test]
+fn rosenbrock_with_sparse_lu_matches_dense() {
+    let n = 600;
+    assert!(matches!(AutoLu::for_dim(n), AutoLu::Sparse(_)));
+    assert!(matches!(AutoLu::for_dim(46), AutoLu::Dense(_)));
+    let opts = Options::builder().rtol(1e-8).atol(1e-10).build().unwrap();
+    let y0: Vec<f64> = (0..n).map(|i| (i as f64 * 0.05).sin()).collect();
+    let mut results = Vec::new();
+    for m in [ROS34, RODAS4] {
+        let mut sparse = Solver::with_linear_solver(m, n, &opts, SparseLu::new()).unwrap();
+        let mut dense = Solver::new(m, n, &opts).unwrap();
+        let a = sparse
+            .run(&mut Banded::new(n, 2, 1, true), 0.0, 1.0, &y0, |_, _| {
+                ControlFlow::Continue(())
+            })
+            .unwrap();
+        let b = dense
+            .run(&mut Banded::new(n, 2, 1, true), 0.0, 1.0, &y0, |_, _| {
+                ControlFlow::Continue(())
+            })
+            .unwrap();
+        assert!(a.status.is_completed() && b.status.is_completed());
+        assert_eq!(a.stats.accepted, b.stats.accepted);
+        let d =
+            a.y.iter()
+                .zip(&b.y)
+                .map(|(x, y)| (x - y).abs())
+                .fold(0.0, f64::max);
+        assert!(d < 1e-9, "{m:?}: {d}");
+        results.push(a);
+    }
+    assert_eq!(results.len(), 2);
 }
