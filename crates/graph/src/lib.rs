@@ -36,6 +36,10 @@
 //!   the leaders' pinning signs agree with the bipartition), so y*_i lies in
 //!   the convex hull of {±y_r}, with explicit non-negative coefficients.
 //!   References: Ostrowski (1937), Comment. Math. Helv. 10 (|A⁻¹| ≤ ⟨A⟩⁻¹).
+//! * **Gain margin** ([`gain_margin`], not in the paper): D̄ + ΣḠ_r − c·Ā is a
+//!   nonsingular M-matrix iff c < c* = 1/ρ((D̄ + ΣḠ)⁻¹Ā); a multiplicative
+//!   mask on follower links must keep its factor below c* (docs/masks.md).
+//!   References: Varga, *Matrix Iterative Analysis*, Thm. 3.18.
 //!
 //! Matrices come dense ([`nalgebra::DMatrix`], e.g. [`SignedDigraph::phi_sum`])
 //! and sparse ([`faer::sparse::SparseColMat`], e.g.
@@ -85,6 +89,7 @@
 
 pub mod balance;
 mod digraph;
+pub mod gain_margin;
 pub mod lemma2;
 pub mod lemma4;
 mod lists;
@@ -93,6 +98,7 @@ pub mod reachability;
 
 pub use balance::{Bipartition, ImbalanceWitness, PinningAgreement, StructuralBalance};
 pub use digraph::{FollowerEdge, PinningEdge, SignedDigraph, SignedDigraphBuilder};
+pub use gain_margin::GainMargin;
 pub use lemma2::{Entry, LeaderMMatrix, MMatrixReport, MatrixCheck, PhiPair};
 pub use lemma4::{ContainmentWeights, HullCoefficients};
 pub use matrices::sparse_to_dense;

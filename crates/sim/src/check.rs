@@ -141,6 +141,9 @@ pub fn graph_report(scenario: &Scenario) -> AssumptionReport {
             detail: format!("no containment equilibrium: {e}"),
         }),
     }
+    if let Some(mask) = &scenario.follower_mask {
+        items.push(follower_mask_margin(g, mask.phi, mask.sigma));
+    }
     let weights: Option<ContainmentWeights> = weights_result.ok();
     let rows = |w: &DMatrix<f64>| {
         (0..w.nrows())
@@ -162,6 +165,64 @@ pub fn graph_report(scenario: &Scenario) -> AssumptionReport {
                 .collect()
         }),
         items,
+    }
+}
+
+/// The follower mask's scaling against the observer's gain margin
+/// (docs/masks.md, "Follower mask and observer stability"): the masked
+/// observer's coupling D̄ + ΣḠ_r − c(t)·A, c(t) = 1 + φe^{−σt}, is a nonsingular
+/// M-matrix from t = 0 on iff 1 + φ < c* = 1/ρ((D̄ + ΣḠ)⁻¹Ā)
+/// ([`paboc_graph::GainMargin`], bracket to relative width 1e-9). Not a
+/// condition the paper states: on graphs with few pinned followers c* can be
+/// below 1 + φ, and the exp(ϑ) observer then blows up in finite time before
+/// the mask has decayed.
+#[must_use]
+pub fn follower_mask_margin(g: &paboc_graph::SignedDigraph, phi: f64, sigma: f64) -> CheckItem {
+    let name = "Follower mask within the observer's gain margin (1 + φᶠ < c* = 1/ρ((D̄ + ΣḠ)⁻¹Ā))"
+        .to_owned();
+    let m = g.gain_margin(1e-9, 100_000);
+    let c0 = 1.0 + phi;
+    let bracket = if m.upper.is_infinite() && m.lower.is_infinite() {
+        "c* = ∞ (no cycle of follower links)".to_owned()
+    } else {
+        format!("c* ∈ [{:.6}, {:.6}]", m.lower, m.upper)
+    };
+    if !m.isolated.is_empty() {
+        let labels: Vec<usize> = m.isolated.iter().map(|i| i + 1).collect();
+        return CheckItem {
+            name,
+            agent: None,
+            holds: false,
+            detail: format!("followers {labels:?} have neither an in-neighbour nor a pin"),
+        };
+    }
+    if m.admits(c0) {
+        return CheckItem {
+            name,
+            agent: None,
+            holds: true,
+            detail: format!("1 + φᶠ = {c0} < {bracket}"),
+        };
+    }
+    // c(t) = 1 + φe^{−σt} falls below c* at t* = ln(φ/(c* − 1))/σ (if c* > 1).
+    let until = if m.upper > 1.0 {
+        format!(
+            "; the mask factor stays above c* until t ≈ {:.3} s",
+            (phi / (m.upper - 1.0)).ln() / sigma
+        )
+    } else {
+        "; c* ≤ 1: even the unmasked coupling is not an M-matrix".to_owned()
+    };
+    let verdict = if m.rejects(c0) {
+        "D̄ + ΣḠ − (1 + φᶠ)·Ā is not a nonsingular M-matrix: the masked exp(ϑ) observer is unstable at t = 0 and can blow up in finite time"
+    } else {
+        "inconclusive (1 + φᶠ inside the bracket)"
+    };
+    CheckItem {
+        name,
+        agent: None,
+        holds: false,
+        detail: format!("1 + φᶠ = {c0}, {bracket}: {verdict}{until}"),
     }
 }
 
