@@ -29,7 +29,10 @@ fn microgrid_proposed_writes_outputs_and_rejects_bad_input() {
     assert!(csv.starts_with("t,v_1,v_2,v_3,v_4,i_1,i_2,i_3,i_4,vbar_1,vbar_2,vbar_3,vbar_4\n"));
     assert!(dir.join("summary.json").is_file() && dir.join("run.mcap").is_file());
     let sec = std::fs::read_to_string(dir.join("secondary.csv")).expect("secondary.csv");
-    assert!(sec.starts_with("t,theta_1,theta_2,theta_3,theta_4,rho_hat_1,"), "{sec:.80}");
+    assert!(
+        sec.starts_with("t,theta_1,theta_2,theta_3,theta_4,rho_hat_1,"),
+        "{sec:.80}"
+    );
     assert_eq!(sec.lines().count(), csv.lines().count());
 
     let bad = dir.join("bad.toml");

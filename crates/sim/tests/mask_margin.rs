@@ -56,7 +56,11 @@ fn paper_mask_outside_the_margin_blows_up_the_observer() {
     let mask = s.follower_mask.as_ref().unwrap();
     let item = follower_mask_margin(&s.graph, mask.phi, mask.sigma);
     assert!(!item.holds, "{}", item.detail);
-    assert!(item.detail.contains("not a nonsingular M-matrix"), "{}", item.detail);
+    assert!(
+        item.detail.contains("not a nonsingular M-matrix"),
+        "{}",
+        item.detail
+    );
 
     let designs = design_all(&s).unwrap();
     let mut cfg = RunConfig::new(Protocol::Proposed);
@@ -68,7 +72,11 @@ fn paper_mask_outside_the_margin_blows_up_the_observer() {
         "{:?}",
         r.summary.status
     );
-    assert!(r.summary.t_reached < 1.0, "stopped at {}", r.summary.t_reached);
+    assert!(
+        r.summary.t_reached < 1.0,
+        "stopped at {}",
+        r.summary.t_reached
+    );
 }
 
 #[test]
