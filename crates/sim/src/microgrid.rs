@@ -64,9 +64,7 @@ use toml::Spanned;
 
 use crate::SimError;
 use crate::integrate::{Method, OdeSystem, Options, RosenbrockScheme, Solver, Stats, Status};
-use crate::record::{
-    ChannelSpec, CsvRecorder, McapRecorder, MemoryRecorder, Recorder, write_json_atomic,
-};
+use crate::record::{ChannelSpec, CsvMcapRecorder, MemoryRecorder, Recorder, write_json_atomic};
 use crate::run::RunStatus;
 use crate::scenario::{ScenarioError, line_col};
 
@@ -706,8 +704,9 @@ pub fn run_microgrid(scn: &MicrogridScenario, cfg: &MgRunConfig) -> Result<MgRes
             path: dir.clone(),
             message: e.to_string(),
         })?;
-        disk.push(Box::new(CsvRecorder::new(dir)));
-        disk.push(Box::new(McapRecorder::new(dir)));
+        // trajectory/metrics CSV and run.mcap from one formatting pass, written on a
+        // background thread so the integration does not wait for the disk.
+        disk.push(Box::new(CsvMcapRecorder::new(dir).background(true)));
     }
     for d in &mut disk {
         d.start(&channels)?;

@@ -26,7 +26,7 @@ use crate::hull::HullProjector;
 use crate::integrate::{AutoLu, Method, Options, RosenbrockScheme, Solver, Stats, Status};
 use crate::metrics::containment_error_output;
 use crate::record::{
-    ChannelSpec, CsvRecorder, McapRecorder, MemoryRecorder, Progress, Recorder, write_json_atomic,
+    ChannelSpec, CsvMcapRecorder, MemoryRecorder, Progress, Recorder, write_json_atomic,
 };
 use crate::scenario::{IntegratorMethod, Protocol, Scenario};
 
@@ -458,8 +458,9 @@ pub fn run(
             path: dir.clone(),
             message: e.to_string(),
         })?;
-        disk.push(Box::new(CsvRecorder::new(dir)));
-        disk.push(Box::new(McapRecorder::new(dir)));
+        // trajectory/metrics CSV and run.mcap from one formatting pass, written on a
+        // background thread so the integration does not wait for the disk.
+        disk.push(Box::new(CsvMcapRecorder::new(dir).background(true)));
     }
     for d in &mut disk {
         d.start(&channels)?;

@@ -4,7 +4,7 @@ use std::io::Write;
 use std::path::{Path, PathBuf};
 
 use crate::record::atomic::AtomicFile;
-use crate::record::{ChannelSpec, RecordError, Recorder, check_row, push_f64, validate_specs};
+use crate::record::{ChannelSpec, FormattedRow, RecordError, Recorder, check_row, validate_specs};
 
 /// Writes channel `name` to `<dir>/<name>.csv` (format in the
 /// [module docs](crate::record)), atomically: rows go to `<name>.csv.tmp`
@@ -17,7 +17,7 @@ pub struct CsvRecorder {
     dir: PathBuf,
     channels: Vec<ChannelSpec>,
     files: Vec<AtomicFile>,
-    line: String,
+    row: FormattedRow,
     state: State,
 }
 
@@ -35,7 +35,7 @@ impl CsvRecorder {
             dir: dir.as_ref().to_path_buf(),
             channels: Vec::new(),
             files: Vec::new(),
-            line: String::with_capacity(1024),
+            row: FormattedRow::default(),
             state: State::New,
         }
     }
@@ -45,11 +45,38 @@ impl CsvRecorder {
         self.dir.join(format!("{name}.csv"))
     }
 
-    fn write_line(&mut self, channel: usize) -> Result<(), RecordError> {
+    fn write_line(&mut self, channel: usize, line: &str) -> Result<(), RecordError> {
         let file = &mut self.files[channel];
         file.writer()
-            .write_all(self.line.as_bytes())
+            .write_all(line.as_bytes())
             .map_err(|e| RecordError::io("write", file.path(), e))
+    }
+
+    /// Checks a row as [`Recorder::record`] does, without writing it.
+    pub(crate) fn check(&self, channel: usize, t: f64, values: &[f64]) -> Result<(), RecordError> {
+        match self.state {
+            State::New => return Err(RecordError::State("CsvRecorder::record before start")),
+            State::Finished => return Err(RecordError::State("CsvRecorder::record after finish")),
+            State::Started => {}
+        }
+        check_row(&self.channels, channel, values)?;
+        if !t.is_finite() {
+            return Err(RecordError::InvalidTime {
+                channel: self.channels[channel].name.clone(),
+                t,
+                reason: "time must be finite",
+            });
+        }
+        Ok(())
+    }
+
+    /// Writes a row already formatted (and accepted by [`check`](Self::check)).
+    pub(crate) fn write_formatted(
+        &mut self,
+        channel: usize,
+        row: &FormattedRow,
+    ) -> Result<(), RecordError> {
+        self.write_line(channel, row.csv_line())
     }
 }
 
@@ -74,41 +101,24 @@ impl Recorder for CsvRecorder {
         self.channels = channels.to_vec();
         self.state = State::Started;
         for k in 0..self.channels.len() {
-            self.line.clear();
-            self.line.push('t');
+            let mut header = String::from("t");
             for c in &self.channels[k].columns {
-                self.line.push(',');
-                self.line.push_str(c);
+                header.push(',');
+                header.push_str(c);
             }
-            self.line.push('\n');
-            self.write_line(k)?;
+            header.push('\n');
+            self.write_line(k, &header)?;
         }
         Ok(())
     }
 
     fn record(&mut self, channel: usize, t: f64, values: &[f64]) -> Result<(), RecordError> {
-        match self.state {
-            State::New => return Err(RecordError::State("CsvRecorder::record before start")),
-            State::Finished => return Err(RecordError::State("CsvRecorder::record after finish")),
-            State::Started => {}
-        }
-        check_row(&self.channels, channel, values)?;
-        if !t.is_finite() {
-            return Err(RecordError::InvalidTime {
-                channel: self.channels[channel].name.clone(),
-                t,
-                reason: "time must be finite",
-            });
-        }
-        self.line.clear();
-        // Writing into a String cannot fail.
-        let _ = push_f64(&mut self.line, t);
-        for &v in values {
-            self.line.push(',');
-            let _ = push_f64(&mut self.line, v);
-        }
-        self.line.push('\n');
-        self.write_line(channel)
+        self.check(channel, t, values)?;
+        let mut row = std::mem::take(&mut self.row);
+        row.format(t, values);
+        let res = self.write_formatted(channel, &row);
+        self.row = row;
+        res
     }
 
     fn finish(&mut self) -> Result<(), RecordError> {

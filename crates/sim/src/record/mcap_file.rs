@@ -6,7 +6,7 @@ use std::io::BufWriter;
 use std::path::{Path, PathBuf};
 
 use crate::record::atomic::{sync_and_rename, tmp_path};
-use crate::record::{ChannelSpec, RecordError, Recorder, check_row, push_f64, validate_specs};
+use crate::record::{ChannelSpec, FormattedRow, RecordError, Recorder, check_row, validate_specs};
 
 /// The file name used by [`McapRecorder::new`].
 pub const MCAP_FILE_NAME: &str = "run.mcap";
@@ -26,7 +26,23 @@ pub struct McapRecorder {
     sequence: Vec<u32>,
     keys: Vec<Vec<String>>,
     json: String,
+    row: FormattedRow,
     finished: bool,
+}
+
+/// The MCAP log time of a row at `t`: `round(t·1e9)` nanoseconds, or why
+/// `t` cannot be stored (non-finite, negative, beyond the `u64` range).
+pub(crate) fn log_time_ns(t: f64) -> Result<u64, &'static str> {
+    let ns = (t * 1e9).round();
+    if !t.is_finite() {
+        Err("time must be finite")
+    } else if t < 0.0 {
+        Err("MCAP log times are unsigned: time must be non-negative")
+    } else if ns >= u64::MAX as f64 {
+        Err("time beyond the u64 nanosecond range of MCAP")
+    } else {
+        Ok(ns as u64)
+    }
 }
 
 impl std::fmt::Debug for McapRecorder {
@@ -58,6 +74,7 @@ impl McapRecorder {
             sequence: Vec::new(),
             keys: Vec::new(),
             json: String::with_capacity(1024),
+            row: FormattedRow::default(),
             finished: false,
         }
     }
@@ -90,6 +107,61 @@ impl McapRecorder {
             "properties": props,
             "required": required,
         })
+    }
+
+    /// Checks a row as [`Recorder::record`] does, without writing it;
+    /// returns the message's log time in nanoseconds.
+    pub(crate) fn check(&self, channel: usize, t: f64, values: &[f64]) -> Result<u64, RecordError> {
+        if self.finished {
+            return Err(RecordError::State("McapRecorder::record after finish"));
+        }
+        if self.writer.is_none() {
+            return Err(RecordError::State("McapRecorder::record before start"));
+        }
+        check_row(&self.channels, channel, values)?;
+        log_time_ns(t).map_err(|reason| RecordError::InvalidTime {
+            channel: self.channels[channel].name.clone(),
+            t,
+            reason,
+        })
+    }
+
+    /// Writes a row already formatted (`row` holds `t` and `values`, and was
+    /// accepted by [`check`](Self::check), which gave `log_time`): the JSON
+    /// message reuses the digits of `row`, with `null` for non-finite values.
+    pub(crate) fn write_formatted(
+        &mut self,
+        channel: usize,
+        log_time: u64,
+        values: &[f64],
+        row: &FormattedRow,
+    ) -> Result<(), RecordError> {
+        debug_assert_eq!(row.len(), values.len() + 1);
+        self.json.clear();
+        let keys = &self.keys[channel];
+        self.json.push_str(&keys[0]);
+        self.json.push_str(row.field(0));
+        for (k, &v) in values.iter().enumerate() {
+            self.json.push_str(&keys[k + 1]);
+            if v.is_finite() {
+                self.json.push_str(row.field(k + 1));
+            } else {
+                self.json.push_str("null");
+            }
+        }
+        self.json.push('}');
+        let header = mcap::records::MessageHeader {
+            channel_id: self.ids[channel],
+            sequence: self.sequence[channel],
+            log_time,
+            publish_time: log_time,
+        };
+        self.sequence[channel] = self.sequence[channel].wrapping_add(1);
+        let Some(w) = self.writer.as_mut() else {
+            return Err(RecordError::State("McapRecorder::record before start"));
+        };
+        let res = w.write_to_known_channel(&header, self.json.as_bytes());
+        res.map_err(|e| self.mcap_err(e))
     }
 
     fn mcap_err(&self, source: mcap::McapError) -> RecordError {
@@ -143,57 +215,12 @@ impl Recorder for McapRecorder {
     }
 
     fn record(&mut self, channel: usize, t: f64, values: &[f64]) -> Result<(), RecordError> {
-        if self.finished {
-            return Err(RecordError::State("McapRecorder::record after finish"));
-        }
-        if self.writer.is_none() {
-            return Err(RecordError::State("McapRecorder::record before start"));
-        }
-        check_row(&self.channels, channel, values)?;
-        let ns = t * 1e9;
-        let reason = if !t.is_finite() {
-            Some("time must be finite")
-        } else if t < 0.0 {
-            Some("MCAP log times are unsigned: time must be non-negative")
-        } else if ns.round() >= u64::MAX as f64 {
-            Some("time beyond the u64 nanosecond range of MCAP")
-        } else {
-            None
-        };
-        if let Some(reason) = reason {
-            return Err(RecordError::InvalidTime {
-                channel: self.channels[channel].name.clone(),
-                t,
-                reason,
-            });
-        }
-        let log_time = ns.round() as u64;
-        self.json.clear();
-        let keys = &self.keys[channel];
-        self.json.push_str(&keys[0]);
-        let _ = push_f64(&mut self.json, t);
-        for (k, &v) in values.iter().enumerate() {
-            self.json.push_str(&keys[k + 1]);
-            if v.is_finite() {
-                let _ = push_f64(&mut self.json, v);
-            } else {
-                self.json.push_str("null");
-            }
-        }
-        self.json.push('}');
-        let header = mcap::records::MessageHeader {
-            channel_id: self.ids[channel],
-            sequence: self.sequence[channel],
-            log_time,
-            publish_time: log_time,
-        };
-        self.sequence[channel] = self.sequence[channel].wrapping_add(1);
-        let res = self
-            .writer
-            .as_mut()
-            .expect("checked above")
-            .write_to_known_channel(&header, self.json.as_bytes());
-        res.map_err(|e| self.mcap_err(e))
+        let log_time = self.check(channel, t, values)?;
+        let mut row = std::mem::take(&mut self.row);
+        row.format(t, values);
+        let res = self.write_formatted(channel, log_time, values, &row);
+        self.row = row;
+        res
     }
 
     fn finish(&mut self) -> Result<(), RecordError> {

@@ -17,6 +17,7 @@
 //! | [`CsvRecorder`] | one file `<dir>/<name>.csv` per channel |
 //! | [`McapRecorder`] | one file `<dir>/run.mcap` (or a chosen path) with one MCAP channel per [`ChannelSpec`] |
 //! | [`MemoryRecorder`] | nothing on disk; keeps every row column-wise (for figures and tests) |
+//! | [`CsvMcapRecorder`] | the files of [`CsvRecorder`] and [`McapRecorder`] together, each number converted to text once |
 //! | [`MultiRecorder`] | fans every call out to several recorders |
 //!
 //! ## CSV files
@@ -26,9 +27,13 @@
 //! column names are validated to contain no `,`, `"`, control characters or
 //! whitespace at their ends). Every number is written with the shortest
 //! decimal representation that parses back to the same `f64` bit pattern
-//! (Rust's `Display` for magnitudes in `[1e-5, 1e16)` and zero, otherwise
-//! `LowerExp`, e.g. `1.5e-7`, `2.3e42`): parsing a field with
-//! `str::parse::<f64>` gives the recorded value bit-exactly, including `-0`.
+//! (fixed notation for zero and magnitudes in `[1e-5, 1e16)`, e.g. `0.01`,
+//! `-0`, `12`, otherwise exponent notation, e.g. `1.5e-7`, `2.3e42`):
+//! parsing a field with `str::parse::<f64>` gives the recorded value
+//! bit-exactly, including `-0`. The conversion uses the `zmij` crate (about
+//! 4–6× faster than `core::fmt`); its text equals Rust's `Display`/`LowerExp`
+//! except where two shortest decimals are equally close to the binary value,
+//! where it takes the even last digit (both parse back to the same `f64`).
 //! Non-finite values are written as `NaN`, `inf` and `-inf`, which Rust's
 //! parser, Python's `float()` and pandas' `read_csv` all read back as NaN and
 //! ±infinity.
@@ -95,19 +100,23 @@
 //! ```
 
 mod atomic;
+mod combined;
 mod csv;
 mod error;
 pub mod figure;
 mod mcap_file;
 mod memory;
 mod progress;
+mod text;
 
 pub use crate::record::atomic::{AtomicFile, atomic_write, write_json_atomic};
+pub use crate::record::combined::CsvMcapRecorder;
 pub use crate::record::csv::CsvRecorder;
 pub use crate::record::error::RecordError;
 pub use crate::record::mcap_file::{MCAP_FILE_NAME, McapRecorder};
 pub use crate::record::memory::{ChannelData, MemoryRecorder};
 pub use crate::record::progress::Progress;
+pub(crate) use crate::record::text::FormattedRow;
 
 /// Declaration of one recorded channel: its name and its value columns.
 ///
@@ -338,24 +347,11 @@ impl Recorder for MultiRecorder {
     }
 }
 
-/// Appends `v` to `out` in the format documented in the module docs:
-/// shortest round-trip decimal, `Display` for `0` and magnitudes in
-/// `[1e-5, 1e16)`, `LowerExp` otherwise; `NaN`, `inf`, `-inf` for
-/// non-finite values. Allocation-free apart from growing `out`.
-pub(crate) fn push_f64<W: std::fmt::Write>(out: &mut W, v: f64) -> std::fmt::Result {
-    let a = v.abs();
-    if !v.is_finite() || a == 0.0 || (1e-5..1e16).contains(&a) {
-        write!(out, "{v}")
-    } else {
-        write!(out, "{v:e}")
-    }
-}
-
-/// Formats `v` like [`push_f64`] into an owned string (tests, labels).
+/// Formats `v` like [`text::push_f64`] into an owned string (tests, labels).
 #[cfg(test)]
 pub(crate) fn fmt_f64(v: f64) -> String {
     let mut s = String::new();
-    push_f64(&mut s, v).expect("writing to a String cannot fail");
+    text::push_f64(&mut s, v);
     s
 }
 

@@ -5,8 +5,8 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 
 use crate::record::figure::{self, LineChart, Snapshot, YScale, convex_hull};
 use crate::record::{
-    AtomicFile, ChannelSpec, CsvRecorder, McapRecorder, MemoryRecorder, MultiRecorder, Progress,
-    RecordError, Recorder, atomic_write, fmt_f64, write_json_atomic,
+    AtomicFile, ChannelSpec, CsvMcapRecorder, CsvRecorder, McapRecorder, MemoryRecorder,
+    MultiRecorder, Progress, RecordError, Recorder, atomic_write, fmt_f64, write_json_atomic,
 };
 
 /// A fresh empty directory, removed by `drop`.
@@ -121,6 +121,124 @@ fn float_format_round_trips_bit_exactly() {
     assert_eq!(fmt_f64(0.01), "0.01");
     assert_eq!(fmt_f64(1.5e-7), "1.5e-7");
     assert_eq!(fmt_f64(2e20), "2e20");
+}
+
+/// The previous formatter (`core::fmt`), as the reference for the `zmij` one.
+fn core_fmt_f64(v: f64) -> String {
+    let a = v.abs();
+    if !v.is_finite() || a == 0.0 || (1e-5..1e16).contains(&a) {
+        format!("{v}")
+    } else {
+        format!("{v:e}")
+    }
+}
+
+/// 1067824573149455.25 exactly (the ulp is 1/8 here): half-way between the
+/// shortest candidates `…455.2` and `…455.3`.
+const TIE: f64 = f64::from_bits(4_831_897_797_498_996_858);
+
+/// Deterministic `f64`s from every class (SplitMix64): raw bit patterns,
+/// subnormals, magnitudes near 1, large and small exponents, short decimals,
+/// integers, ±0, the extremes and the boundaries of fixed notation.
+fn mixed_values(n: usize, seed: u64) -> Vec<f64> {
+    let bits = {
+        let mut s = seed;
+        move || {
+            s = s.wrapping_add(0x9E37_79B9_7F4A_7C15);
+            let mut z = s;
+            z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+            z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+            z ^ (z >> 31)
+        }
+    };
+    let mut next = bits;
+    let mut out = vec![
+        0.0,
+        -0.0,
+        1.0,
+        -1.0,
+        0.1,
+        1e-5,
+        1e-5f64.next_down(),
+        1e16,
+        1e16f64.next_down(),
+        f64::MAX,
+        f64::MIN,
+        f64::MIN_POSITIVE,
+        f64::MIN_POSITIVE.next_down(),
+        5e-324,
+        -5e-324,
+        TIE, // a decimal tie: zmij and core::fmt differ
+        123456.789,
+    ];
+    while out.len() < n {
+        let z = next();
+        let sign = z & 0x8000_0000_0000_0000;
+        let mant = z & 0x000f_ffff_ffff_ffff;
+        let v = match out.len() % 6 {
+            0 => f64::from_bits(z),
+            1 => f64::from_bits(sign | mant), // subnormal
+            2 => f64::from_bits(sign | mant | (((z >> 52) % 120 + 960) << 52)), // |v| ~ 1
+            3 => f64::from_bits(sign | mant | (((z >> 52) % 60 + 1) << 52)), // tiny normal
+            4 => f64::from_bits(sign | mant | ((2046 - (z >> 52) % 60) << 52)), // huge
+            _ => (z % 2_000_001) as f64 / 100.0 - 10_000.0, // short decimals
+        };
+        if v.is_finite() {
+            out.push(v);
+        }
+    }
+    out
+}
+
+#[test]
+fn zmij_format_round_trips_and_equals_core_fmt_but_for_ties() {
+    let vals = mixed_values(60_000, 11);
+    let mut ties = 0;
+    for &v in &vals {
+        let s = fmt_f64(v);
+        let back: f64 = s.parse().unwrap();
+        assert_eq!(back.to_bits(), v.to_bits(), "{v:e} -> {s}");
+        assert!(s.len() <= 24, "{s} is not short");
+        let old = core_fmt_f64(v);
+        if s != old {
+            // Same notation and length, only the last digit differs by one,
+            // and the exact value lies half-way between the two decimals.
+            ties += 1;
+            assert_eq!(s.len(), old.len(), "{s} vs {old}");
+            let (a, b) = (s.as_bytes(), old.as_bytes());
+            let k = a.iter().zip(b).position(|(x, y)| x != y).unwrap();
+            assert!(!s.contains('e') || k < s.find('e').unwrap(), "{s} vs {old}");
+            assert_eq!(a[..k], b[..k]);
+            assert_eq!(a[k] + 1, b[k], "{s} vs {old}: not an even/odd tie");
+            assert_eq!((a[k] - b'0') % 2, 0, "{s}: zmij keeps the even digit");
+        }
+    }
+    assert!(ties >= 1, "the tie in the list is seen");
+    assert!(ties < vals.len() / 50, "{ties} ties");
+    assert_eq!(fmt_f64(TIE), "1067824573149455.2");
+    assert_eq!(core_fmt_f64(TIE), "1067824573149455.3");
+    for (v, s) in [
+        (0.0, "0"),
+        (-0.0, "-0"),
+        (1.0, "1"),
+        (-12.0, "-12"),
+        (1e15, "1000000000000000"),
+        (9.999999999999998e15, "9999999999999998"),
+        (1e16, "1e16"),
+        (2e20, "2e20"),
+        (f64::MAX, "1.7976931348623157e308"),
+        (1e-5, "0.00001"),
+        (9.99999e-6, "9.99999e-6"),
+        (5e-324, "5e-324"),
+        (-2.5e-300, "-2.5e-300"),
+        (f64::NAN, "NaN"),
+        (-f64::NAN, "NaN"),
+        (f64::INFINITY, "inf"),
+        (f64::NEG_INFINITY, "-inf"),
+    ] {
+        assert_eq!(fmt_f64(v), s, "{v:e}");
+        assert_eq!(core_fmt_f64(v), s, "{v:e}");
+    }
 }
 
 /// Parses a CSV file written by [`CsvRecorder`].
@@ -838,4 +956,328 @@ fn progress_line() {
     short.update(0.5);
     short.finish();
     assert!(short.get_ref().is_empty());
+}
+
+#[test]
+fn combined_recorder_writes_the_same_files_as_the_pair() {
+    for background in [false, true] {
+        combined_same_files_as_pair(background);
+    }
+}
+
+fn combined_same_files_as_pair(background: bool) {
+    let a = TempDir::new("comb");
+    let b = TempDir::new("pair");
+    let mut comb = CsvMcapRecorder::new(a.path()).background(background);
+    assert_eq!(comb.is_background(), background);
+    fill(&mut comb);
+    assert!(!a.path().join("run.mcap").exists());
+    assert!(!a.path().join("metrics.csv").exists());
+    assert!(a.path().join("metrics.csv.tmp").exists());
+    comb.finish().unwrap();
+    let mut pair = MultiRecorder::new()
+        .with(Box::new(CsvRecorder::new(b.path())))
+        .with(Box::new(McapRecorder::new(b.path())));
+    fill(&mut pair);
+    pair.finish().unwrap();
+    for f in ["metrics.csv", "trajectory.csv", "run.mcap"] {
+        let x = std::fs::read(a.path().join(f)).unwrap();
+        let y = std::fs::read(b.path().join(f)).unwrap();
+        assert!(x == y, "{f} differs");
+    }
+    check_csv_dir(a.path());
+    check_mcap(&a.path().join("run.mcap"));
+    assert!(matches!(comb.finish(), Err(RecordError::State(_))));
+    assert!(matches!(
+        comb.record(0, 1.0, &[1.0, 2.0]),
+        Err(RecordError::State(_))
+    ));
+}
+
+#[test]
+fn combined_recorder_dropped_without_finish_is_complete() {
+    for background in [false, true] {
+        let dir = TempDir::new("comb-drop");
+        {
+            let mut rec = CsvMcapRecorder::new(dir.path()).background(background);
+            fill(&mut rec);
+        }
+        // The drop has joined the thread: the files are complete now.
+        check_csv_dir(dir.path());
+        check_mcap(&dir.path().join("run.mcap"));
+    }
+}
+
+#[test]
+fn combined_recorder_rejects_a_row_for_both_outputs() {
+    for background in [false, true] {
+        combined_rejects(background);
+    }
+}
+
+fn combined_rejects(background: bool) {
+    let dir = TempDir::new("comb-reject");
+    let missing = CsvMcapRecorder::new(dir.path().join("missing"))
+        .background(background)
+        .start(&specs())
+        .unwrap_err();
+    assert!(matches!(missing, RecordError::Io { .. }), "{missing}");
+    let mut rec = CsvMcapRecorder::new(dir.path()).background(background);
+    assert!(matches!(rec.finish(), Err(RecordError::State(_))));
+    assert!(matches!(
+        rec.record(0, 0.0, &[1.0, 2.0]),
+        Err(RecordError::State(_))
+    ));
+    rec.start(&specs()).unwrap();
+    assert!(matches!(rec.start(&specs()), Err(RecordError::State(_))));
+    // Accepted by the CSV part, rejected by the MCAP part: written to neither.
+    for t in [-1.0, 1e12] {
+        assert!(matches!(
+            rec.record(0, t, &[1.0, 2.0]),
+            Err(RecordError::InvalidTime { .. })
+        ));
+    }
+    assert!(matches!(
+        rec.record(0, f64::NAN, &[1.0, 2.0]),
+        Err(RecordError::InvalidTime { .. })
+    ));
+    assert!(matches!(
+        rec.record(1, 0.0, &[1.0]),
+        Err(RecordError::ColumnCount { .. })
+    ));
+    assert!(matches!(
+        rec.record(2, 0.0, &[1.0]),
+        Err(RecordError::UnknownChannel { .. })
+    ));
+    rec.record(0, 0.25, &[1.0, -0.0]).unwrap();
+    rec.finish().unwrap();
+    assert!(matches!(rec.finish(), Err(RecordError::State(_))));
+    assert!(matches!(
+        rec.record(0, 0.5, &[1.0, 2.0]),
+        Err(RecordError::State(_))
+    ));
+    let text = std::fs::read_to_string(dir.path().join("metrics.csv")).unwrap();
+    assert_eq!(text, "t,esy_norm_1,dist_1\n0.25,1,-0\n");
+    let bytes = std::fs::read(dir.path().join("run.mcap")).unwrap();
+    let msgs: Vec<_> = mcap::MessageStream::new(&bytes)
+        .unwrap()
+        .map(|m| m.unwrap())
+        .collect();
+    assert_eq!(msgs.len(), 1);
+    assert_eq!(
+        std::str::from_utf8(&msgs[0].data).unwrap(),
+        r#"{"t":0.25,"esy_norm_1":1,"dist_1":-0}"#
+    );
+    assert_eq!(msgs[0].log_time, 250_000_000);
+}
+
+/// Rows `(channel, t, values)`.
+type Rows = Vec<(usize, f64, Vec<f64>)>;
+
+/// The rows of [`mixed_values_round_trip_bit_exactly`]: a 2-column
+/// `metrics` channel with NaN sprinkled in and a 150-column `trajectory`.
+fn mixed_rows(n_rows: usize) -> (Vec<ChannelSpec>, Rows) {
+    let cols: Vec<String> = (1..=150).map(|k| format!("x_{k}")).collect();
+    let specs = vec![
+        ChannelSpec::new("metrics", ["a", "b"]),
+        ChannelSpec::new("trajectory", cols),
+    ];
+    let vals = mixed_values(152 * n_rows, 5);
+    let mut rows = Vec::new();
+    for r in 0..n_rows {
+        let t = r as f64 * 0.01;
+        let v = &vals[152 * r..152 * (r + 1)];
+        let b = if r % 7 == 3 { f64::NAN } else { v[1] };
+        rows.push((0, t, vec![v[0], b]));
+        rows.push((1, t, v[2..].to_vec()));
+    }
+    (specs, rows)
+}
+
+#[test]
+fn mixed_values_round_trip_bit_exactly() {
+    // Every class of f64 through the combined recorder, read back with
+    // Rust's parser (CSV and the raw JSON number text), serde_json, and —
+    // when python3 is installed — Python's csv module, json module and the
+    // `mcap` package (float() and json.loads are correctly rounded).
+    for background in [false, true] {
+        mixed_round_trip(background);
+    }
+}
+
+fn mixed_round_trip(background: bool) {
+    let dir = TempDir::new("mixed");
+    let (specs, rows) = mixed_rows(200);
+    let mut rec = CsvMcapRecorder::new(dir.path()).background(background);
+    rec.start(&specs).unwrap();
+    for (c, t, v) in &rows {
+        rec.record(*c, *t, v).unwrap();
+    }
+    rec.finish().unwrap();
+    let last_t = rows.last().unwrap().1;
+    write_json_atomic(
+        dir.path().join("summary.json"),
+        &serde_json::json!({"t_reached": last_t, "status": {"kind": "completed"}}),
+    )
+    .unwrap();
+
+    // Rust readers.
+    let mut want: [Vec<f64>; 2] = [Vec::new(), Vec::new()];
+    for (c, t, v) in &rows {
+        want[*c].push(*t);
+        want[*c].extend(v);
+    }
+    for (c, spec) in specs.iter().enumerate() {
+        let (header, got) = read_csv(&dir.path().join(format!("{}.csv", spec.name)));
+        assert_eq!(header.len(), spec.columns.len() + 1);
+        let got: Vec<f64> = got.into_iter().flatten().collect();
+        assert_eq!(got.len(), want[c].len());
+        for (g, w) in got.iter().zip(&want[c]) {
+            assert!(same_bits(*g, *w), "csv {g:e} vs {w:e}");
+        }
+    }
+    let bytes = std::fs::read(dir.path().join("run.mcap")).unwrap();
+    let mut json_vals: [Vec<f64>; 2] = [Vec::new(), Vec::new()];
+    for m in mcap::MessageStream::new(&bytes).unwrap() {
+        let m = m.unwrap();
+        let c = usize::from(m.channel.topic == "/trajectory");
+        let text = std::str::from_utf8(&m.data).unwrap();
+        let obj: serde_json::Value = serde_json::from_str(text).unwrap();
+        assert_eq!(obj.as_object().unwrap().len(), specs[c].columns.len() + 1);
+        for (_, raw) in raw_fields(text) {
+            json_vals[c].push(if raw == "null" {
+                f64::NAN
+            } else {
+                raw.parse().unwrap()
+            });
+        }
+    }
+    for c in 0..2 {
+        assert_eq!(json_vals[c].len(), want[c].len());
+        for (g, w) in json_vals[c].iter().zip(&want[c]) {
+            assert!(same_bits(*g, *w), "json {g:e} vs {w:e}");
+        }
+    }
+
+    // Python readers.
+    let script = r#"
+import csv, json, os, struct, sys
+d = sys.argv[1]
+hexs = lambda vs: " ".join("nan" if v is None or v != v else struct.pack(">d", v).hex() for v in vs)
+for name in ("metrics", "trajectory"):
+    rows = list(csv.reader(open(os.path.join(d, name + ".csv"), newline="")))
+    print(hexs(float(x) for r in rows[1:] for x in r))
+try:
+    from mcap.reader import make_reader
+except ImportError:
+    print("no-mcap"); sys.exit(0)
+per = {"/metrics": [], "/trajectory": []}
+with open(os.path.join(d, "run.mcap"), "rb") as f:
+    for _, ch, msg in make_reader(f).iter_messages():
+        per[ch.topic].extend(json.loads(msg.data).values())
+print(hexs(per["/metrics"]))
+print(hexs(per["/trajectory"]))
+"#;
+    let out = match std::process::Command::new("python3")
+        .arg("-c")
+        .arg(script)
+        .arg(dir.path())
+        .output()
+    {
+        Ok(o) => o,
+        Err(e) => {
+            eprintln!("python3 not available ({e}); Python reader check skipped");
+            return;
+        }
+    };
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let stdout = String::from_utf8(out.stdout).unwrap();
+    let lines: Vec<&str> = stdout.lines().collect();
+    // `signed_zero`: Python's json reads the JSON number `-0` as the
+    // integer 0, so the sign of zero is only checked for the CSV readers.
+    let check_line = |line: &str, want: &[f64], what: &str, signed_zero: bool| {
+        let got: Vec<&str> = line.split(' ').collect();
+        assert_eq!(got.len(), want.len(), "{what}");
+        for (g, w) in got.iter().zip(want) {
+            if *g == "nan" {
+                assert!(w.is_nan(), "{what}: NaN vs {w:e}");
+            } else {
+                let g = f64::from_bits(u64::from_str_radix(g, 16).unwrap());
+                let same = same_bits(g, *w) || (!signed_zero && g == 0.0 && *w == 0.0);
+                assert!(same, "{what}: {g:e} vs {w:e}");
+            }
+        }
+    };
+    check_line(lines[0], &want[0], "python csv metrics", true);
+    check_line(lines[1], &want[1], "python csv trajectory", true);
+    if lines[2] == "no-mcap" {
+        eprintln!("python package mcap not installed; Python MCAP check skipped");
+        return;
+    }
+    check_line(lines[2], &want[0], "python mcap metrics", false);
+    check_line(lines[3], &want[1], "python mcap trajectory", false);
+
+    // The project's independent reader (tests/python/read_outputs.py).
+    let reader = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../tests/python/read_outputs.py");
+    let r = std::process::Command::new("python3")
+        .arg(&reader)
+        .arg(dir.path())
+        .output()
+        .unwrap();
+    let text = String::from_utf8_lossy(&r.stdout);
+    assert_eq!(r.status.code(), Some(0), "{text}");
+    assert!(text.contains("read_outputs: OK"), "{text}");
+}
+
+#[test]
+fn combined_recorder_reports_write_errors() {
+    // `metrics.csv.tmp` is a symbolic link to /dev/full: every flush of the
+    // CSV buffer fails with ENOSPC. The error must reach the caller (from a
+    // later `record` or from `finish` in the background mode) and name the
+    // file; the MCAP file is still completed.
+    if !Path::new("/dev/full").exists() {
+        eprintln!("/dev/full not available; write error check skipped");
+        return;
+    }
+    for background in [false, true] {
+        let dir = TempDir::new("comb-full");
+        std::os::unix::fs::symlink("/dev/full", dir.path().join("trajectory.csv.tmp")).unwrap();
+        let mut rec = CsvMcapRecorder::new(dir.path()).background(background);
+        let (specs, rows) = mixed_rows(400);
+        rec.start(&specs).unwrap();
+        let mut err = None;
+        let mut after_error = 0;
+        for (c, t, v) in &rows {
+            match rec.record(*c, *t, v) {
+                Ok(()) if err.is_none() => {}
+                Ok(()) => panic!("row accepted after the write error"),
+                Err(e) if err.is_none() => err = Some(e),
+                Err(e) => {
+                    assert!(matches!(e, RecordError::State(_)), "{e}");
+                    after_error += 1;
+                }
+            }
+        }
+        // After an error from `record`, `finish` may report the failing
+        // final flush again (inline) or nothing (the thread is done).
+        let fin = rec.finish();
+        let err = match err {
+            Some(e) => {
+                assert!(after_error > 0);
+                e
+            }
+            None => fin.unwrap_err(),
+        };
+        assert!(
+            matches!(&err, RecordError::Io { path, .. }
+                if path.to_string_lossy().contains("trajectory.csv")),
+            "background {background}: {err}"
+        );
+        let bytes = std::fs::read(dir.path().join("run.mcap")).unwrap();
+        assert!(mcap::Summary::read(&bytes).unwrap().is_some());
+    }
 }
