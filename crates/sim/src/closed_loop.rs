@@ -24,13 +24,14 @@ use paboc_observer::{
     DistributedObserver, FollowerMask, LeaderMask, ResilientObserver, StandardObserver,
     containment_error, mask_all,
 };
-use paboc_plant::{Attack, AttackSignal, AttackSum, Exosystem, LtiFollower};
+use paboc_plant::{AttackSignal, AttackSum, Exosystem, LtiFollower};
 use paboc_regulator::FollowerDesign;
 
 mod kernel;
+mod pattern;
 
 use crate::SimError;
-use crate::integrate::OdeSystem;
+use crate::integrate::{OdeSystem, SparsityPattern};
 use crate::scenario::{AttackLayer, AttackParams, Protocol, Scenario};
 
 /// Where each piece of the closed loop lives in the flat state vector.
@@ -208,42 +209,70 @@ enum Controller {
     Standard(StandardController),
 }
 
-/// One follower's pieces.
+/// The layer objects of one distinct follower type (shared by every
+/// follower whose plant, design and gains agree bit for bit).
 #[derive(Debug, Clone)]
-struct Agent {
+struct AgentType {
     plant: LtiFollower,
     observer: Observer,
     controller: Controller,
-    /// γᵃᵢ (sum of the actuator attacks), `None` when unattacked.
-    actuator_attack: Option<AttackSignal>,
-    /// γᴼᴸᵢ (sum of the observer attacks), `None` when unattacked.
-    observer_attack: Option<AttackSignal>,
 }
 
 /// The closed loop of one scenario under one protocol, ready to integrate.
+///
+/// Followers with identical data (A, B, C, K, H, Π, P, qᵢ, αᵢ, cᵢ, compared
+/// bit for bit) share one set of layer objects and one block of kernel
+/// matrices ([`ClosedLoop::n_follower_types`]); per follower only a type
+/// index, offsets and its attack parameters are kept.
 #[derive(Debug, Clone)]
 pub struct ClosedLoop {
     protocol: Protocol,
     layout: Layout,
     graph: SignedDigraph,
     exo: Exosystem,
-    agents: Vec<Agent>,
+    /// Distinct follower types (the per-follower index is `kernel.foll[i].ty`).
+    types: Vec<AgentType>,
     leader_mask: Option<LeaderMask>,
     follower_mask: Option<FollowerMask>,
     /// Attacks are evaluated at min(t, attack_time_cap): lets the driver
     /// integrate up to a switching time with the left limit of the signal.
     attack_time_cap: f64,
+    /// Jacobian sparsity pattern, built on the first [`OdeSystem::sparsity`]
+    /// call (only the stiff solvers ask; ≈ 8 entries per state).
+    pattern: std::sync::OnceLock<SparsityPattern>,
     // Scratch, sized once.
-    followers_sent: Vec<f64>,
     leaders_sent: Vec<f64>,
     xi: Vec<f64>,
     u: Vec<f64>,
     gamma_a: Vec<f64>,
     gamma_o: Vec<f64>,
-    zeros_m: Vec<f64>,
     x0: Vec<f64>,
-    /// The fused, cached right-hand side (the checked per-layer path is the fallback).
+    /// The fused, cached right-hand side (the checked per-layer path is the
+    /// fallback); it also owns the type index and the attack table.
     kernel: kernel::Kernel,
+}
+
+/// Indices of the attack entries of each follower, in scenario order.
+fn attacks_by_follower(scenario: &Scenario) -> (Vec<usize>, Vec<usize>) {
+    let n = scenario.n_followers();
+    let mut ptr = vec![0usize; n + 1];
+    for a in &scenario.attacks {
+        if a.follower < n {
+            ptr[a.follower + 1] += 1;
+        }
+    }
+    for i in 0..n {
+        ptr[i + 1] += ptr[i];
+    }
+    let mut fill = ptr.clone();
+    let mut idx = vec![0usize; ptr[n]];
+    for (k, a) in scenario.attacks.iter().enumerate() {
+        if a.follower < n {
+            idx[fill[a.follower]] = k;
+            fill[a.follower] += 1;
+        }
+    }
+    (ptr, idx)
 }
 
 impl ClosedLoop {
@@ -257,16 +286,86 @@ impl ClosedLoop {
         designs: &[FollowerDesign],
         protocol: Protocol,
     ) -> Result<ClosedLoop, SimError> {
+        if designs.len() != scenario.n_followers() {
+            return Err(SimError::Study {
+                study: "closed loop",
+                message: format!(
+                    "{} designs for {} followers (one per follower, in label order)",
+                    designs.len(),
+                    scenario.n_followers()
+                ),
+            });
+        }
+        Self::build(scenario, |i| &designs[i], protocol)
+    }
+
+    /// Designs and assembles in one go: the same loop as
+    /// `ClosedLoop::new(scenario, &design_all(scenario)?, protocol)`, but each
+    /// distinct follower plant (A, B, C, Q, U equal bit for bit) is designed
+    /// once and no per-follower design is kept (for large generated scenarios:
+    /// 3 Riccati solves instead of 10⁵, and ≈ 0.6 KB less per follower).
+    ///
+    /// # Errors
+    /// [`SimError::Design`] naming the first follower whose design failed, as
+    /// [`crate::design::design_all`]; then as [`ClosedLoop::new`].
+    pub fn from_scenario(scenario: &Scenario, protocol: Protocol) -> Result<ClosedLoop, SimError> {
+        let mut dedup = kernel::Dedup::default();
+        let mut distinct: Vec<FollowerDesign> = Vec::new();
+        let mut index: Vec<u32> = Vec::with_capacity(scenario.n_followers());
+        for f in &scenario.followers {
+            let (t, new) = dedup.index(&[&f.a, &f.b, &f.c, &f.q, &f.u], &[]);
+            if new {
+                let d = paboc_regulator::design_follower(
+                    &f.a,
+                    &f.b,
+                    &f.c,
+                    &scenario.s,
+                    &scenario.r,
+                    &f.q,
+                    &f.u,
+                )
+                .map_err(|source| SimError::Design {
+                    follower: f.id,
+                    source,
+                })?;
+                distinct.push(d);
+            }
+            index.push(t);
+        }
+        drop(dedup);
+        Self::build(scenario, |i| &distinct[index[i] as usize], protocol)
+    }
+
+    fn build<'d>(
+        scenario: &Scenario,
+        design_of: impl Fn(usize) -> &'d FollowerDesign,
+        protocol: Protocol,
+    ) -> Result<ClosedLoop, SimError> {
         let n = scenario.n_followers();
         let m = scenario.n_leaders();
         let l = scenario.leader_dim();
         let orders: Vec<usize> = scenario.followers.iter().map(|f| f.a.nrows()).collect();
         let layout = Layout::new(&orders, m, l);
+        drop(orders);
         let exo = Exosystem::new(scenario.s.clone(), scenario.r.clone())?;
+        let resilient = protocol == Protocol::Proposed;
 
-        let mut agents = Vec::with_capacity(n);
+        // Distinct follower types: layer objects and kernel blocks once each.
+        let mut dedup = kernel::Dedup::default();
+        let mut types: Vec<AgentType> = Vec::new();
+        let mut table = kernel::TypeTable::default();
+        let mut type_of: Vec<u32> = Vec::with_capacity(n);
         let mut max_m = 0;
-        for (i, (f, d)) in scenario.followers.iter().zip(designs).enumerate() {
+        for (i, f) in scenario.followers.iter().enumerate() {
+            let d = design_of(i);
+            let (t, new) = dedup.index(
+                &[&f.a, &f.b, &f.c, &d.k, &d.h, &d.pi, &d.p],
+                &[f.q_gain, f.alpha, f.c_gain],
+            );
+            type_of.push(t);
+            if !new {
+                continue;
+            }
             let plant = LtiFollower::new(f.a.clone(), f.b.clone(), f.c.clone())?;
             max_m = max_m.max(f.b.ncols());
             let (observer, controller) = match protocol {
@@ -291,30 +390,82 @@ impl ClosedLoop {
                     Controller::Standard(StandardController::new(d.k.clone(), d.h.clone())?),
                 ),
             };
-            let mut act = Vec::new();
-            let mut obs = Vec::new();
-            for a in scenario.attacks.iter().filter(|a| a.follower == i) {
-                let sig = attack_signal(&a.signal, scenario.simulation.t_end)?;
-                match a.layer {
-                    AttackLayer::Actuator => act.push(sig),
-                    AttackLayer::Observer => obs.push(sig),
-                }
-            }
-            let combine = |mut v: Vec<AttackSignal>| -> Result<Option<AttackSignal>, SimError> {
-                Ok(match v.len() {
-                    0 => None,
-                    1 => v.pop(),
-                    _ => Some(AttackSignal::Sum(AttackSum::new(v)?)),
-                })
+            let (q, (alpha, c, beta_min)) = match &observer {
+                Observer::Resilient(o) => (o.q(), (f.alpha, f.c_gain, scenario.beta_min)),
+                Observer::Standard(o) => (o.q(), (0.0, 0.0, 0.0)),
             };
-            agents.push(Agent {
+            let btp = resilient.then(|| {
+                let btp = f.b.transpose() * &d.p;
+                let btp_pi = &btp * &d.pi;
+                (btp, btp_pi)
+            });
+            table.insert(&kernel::TypeSpec {
+                a: plant.a(),
+                b: plant.b(),
+                k: &d.k,
+                h: &d.h,
+                btp,
+                q,
+                alpha,
+                c,
+                beta_min,
+            });
+            types.push(AgentType {
                 plant,
                 observer,
                 controller,
-                actuator_attack: combine(act)?,
-                observer_attack: combine(obs)?,
             });
         }
+        drop(dedup);
+
+        // Attacks: EU-FDI channels grouped by window, the rest as signals.
+        let (ptr, idx) = attacks_by_follower(scenario);
+        let mut builder = kernel::AttackTableBuilder::default();
+        let mut raw_slots: Vec<(kernel::Slot, kernel::Slot)> = Vec::with_capacity(n);
+        for (i, f) in scenario.followers.iter().enumerate() {
+            let mut slot =
+                |layer: AttackLayer, dim: usize| -> Result<kernel::Slot, SimError> {
+                    let entries: Vec<&crate::scenario::AttackEntry> = idx[ptr[i]..ptr[i + 1]]
+                        .iter()
+                        .map(|&k| &scenario.attacks[k])
+                        .filter(|a| a.layer == layer)
+                        .collect();
+                    match entries.as_slice() {
+                        [] => Ok(kernel::Slot::None),
+                        [a] => match &a.signal {
+                            AttackParams::Exponential {
+                                k,
+                                kappa,
+                                from_onset,
+                                onset,
+                                end,
+                            } if k.len() == dim && kappa.len() == dim => {
+                                // Validate as the single-channel signal would.
+                                attack_signal(&a.signal, scenario.simulation.t_end)?;
+                                Ok(builder.eu_fdi(k, kappa, *onset, *end, *from_onset))
+                            }
+                            _ => Ok(builder
+                                .generic(attack_signal(&a.signal, scenario.simulation.t_end)?)),
+                        },
+                        many => {
+                            let v = many
+                                .iter()
+                                .map(|a| attack_signal(&a.signal, scenario.simulation.t_end))
+                                .collect::<Result<Vec<_>, _>>()?;
+                            Ok(builder.generic(AttackSignal::Sum(AttackSum::new(v)?)))
+                        }
+                    }
+                };
+            let act = slot(AttackLayer::Actuator, f.b.ncols())?;
+            let obs = slot(AttackLayer::Observer, l)?;
+            raw_slots.push((act, obs));
+        }
+        drop((ptr, idx));
+        let (attacks, to_off) = builder.finish(max_m.max(l))?;
+        let slots: Vec<(u32, u32)> = raw_slots
+            .into_iter()
+            .map(|(a, o)| (to_off(a), to_off(o)))
+            .collect();
 
         let (leader_mask, follower_mask) = match protocol {
             Protocol::Proposed => (
@@ -343,72 +494,66 @@ impl ClosedLoop {
             x0[layout.leader_range(r)].copy_from_slice(ld.x0.as_slice());
         }
 
-        let specs: Vec<kernel::AgentSpec<'_>> = agents
-            .iter()
-            .zip(scenario.followers.iter().zip(designs))
-            .enumerate()
-            .map(|(i, (ag, (f, d)))| {
-                let (q, (alpha, c, beta_min)) = match &ag.observer {
-                    Observer::Resilient(o) => (o.q(), (f.alpha, f.c_gain, scenario.beta_min)),
-                    Observer::Standard(o) => (o.q(), (0.0, 0.0, 0.0)),
-                };
-                let btp = match protocol {
-                    Protocol::Proposed => {
-                        let btp = f.b.transpose() * &d.p;
-                        let btp_pi = &btp * &d.pi;
-                        Some((btp, btp_pi))
-                    }
-                    Protocol::Standard => None,
-                };
-                kernel::AgentSpec {
-                    x_off: layout.x[i],
-                    a: ag.plant.a(),
-                    b: ag.plant.b(),
-                    k: &d.k,
-                    h: &d.h,
-                    btp,
-                    q,
-                    alpha,
-                    c,
-                    beta_min,
-                    actuator_attack: ag.actuator_attack.clone(),
-                    observer_attack: ag.observer_attack.clone(),
-                }
-            })
-            .collect();
         let kernel = kernel::Kernel::new(
-            protocol == Protocol::Proposed,
+            resilient,
             &layout,
             &scenario.s,
             &scenario.graph,
-            specs,
+            table,
+            &type_of,
+            &slots,
+            attacks,
             leader_mask
                 .as_ref()
                 .map(|mk| (mk.phi(), mk.sigma(), mk.delta(), mk.offset().to_vec())),
             follower_mask
                 .as_ref()
                 .map(|mk| (mk.phi(), mk.sigma(), mk.offset().to_vec())),
-        );
+        )?;
+        drop((type_of, slots));
 
         Ok(ClosedLoop {
             kernel,
             protocol,
             graph: scenario.graph.clone(),
             exo,
-            agents,
+            types,
             leader_mask,
             follower_mask,
             attack_time_cap: f64::INFINITY,
-            followers_sent: vec![0.0; n * l],
+            pattern: std::sync::OnceLock::new(),
             leaders_sent: vec![0.0; m * l],
             xi: vec![0.0; l],
             u: vec![0.0; max_m],
             gamma_a: vec![0.0; max_m],
             gamma_o: vec![0.0; l],
-            zeros_m: vec![0.0; max_m],
             x0,
             layout,
         })
+    }
+
+    /// Number of distinct follower types (followers sharing layer objects and
+    /// kernel matrices because their data agree bit for bit).
+    #[must_use]
+    pub fn n_follower_types(&self) -> usize {
+        self.types.len()
+    }
+
+    /// The type index of follower i (0-based, < [`ClosedLoop::n_follower_types`]);
+    /// types are numbered in order of first appearance.
+    #[must_use]
+    pub fn follower_type(&self, i: usize) -> usize {
+        self.kernel.foll[i].ty as usize
+    }
+
+    /// Estimated bytes one [`OdeSystem::rhs`] call at a new t reads and
+    /// writes: every array of the kernel counted once when read and twice when
+    /// written (write-allocate), the shared type blocks once, neighbour
+    /// gathers only through the arrays themselves (a lower bound on the
+    /// memory traffic, so `bytes / bandwidth` is a lower bound on the time).
+    #[must_use]
+    pub fn rhs_traffic_bytes(&self) -> usize {
+        self.kernel.traffic_bytes(&self.graph)
     }
 
     /// The state layout.
@@ -493,7 +638,7 @@ impl ClosedLoop {
     /// Output matrix Cᵢ of follower i.
     #[must_use]
     pub fn output_matrix(&self, i: usize) -> &DMatrix<f64> {
-        self.agents[i].plant.c()
+        self.types[self.kernel.foll[i].ty as usize].plant.c()
     }
 
     /// The graph.
@@ -518,16 +663,21 @@ impl ClosedLoop {
         let x = &y[lay.x_range(i)];
         let zeta = &y[lay.zeta_range(i)];
         let rho = y[lay.rho + i];
-        Ok(match &self.agents[i].controller {
-            Controller::Resilient(c) => c.control(t, x, zeta, rho, u)?,
-            Controller::Standard(c) => c.control(t, x, zeta, rho, u)?,
-        })
+        Ok(
+            match &self.types[self.kernel.foll[i].ty as usize].controller {
+                Controller::Resilient(c) => c.control(t, x, zeta, rho, u)?,
+                Controller::Standard(c) => c.control(t, x, zeta, rho, u)?,
+            },
+        )
     }
 
     /// Number of inputs mᵢ of follower i.
     #[must_use]
     pub fn n_inputs(&self, i: usize) -> usize {
-        self.agents[i].plant.b().ncols()
+        self.types[self.kernel.foll[i].ty as usize]
+            .plant
+            .b()
+            .ncols()
     }
 }
 
@@ -540,10 +690,17 @@ impl OdeSystem for ClosedLoop {
 
     fn rhs(&mut self, t: f64, y: &[f64], dy: &mut [f64]) -> Result<(), SimError> {
         let t_attack = t.min(self.attack_time_cap);
-        if self.kernel.rhs(t, t_attack, y, dy) {
+        if self.kernel.rhs(&self.graph, t, t_attack, y, dy) {
             return Ok(());
         }
         self.rhs_checked(t, y, dy)
+    }
+
+    fn sparsity(&self) -> Option<&SparsityPattern> {
+        Some(
+            self.pattern
+                .get_or_init(|| pattern::jacobian_pattern(&self.layout, &self.graph)),
+        )
     }
 }
 
@@ -575,17 +732,21 @@ impl ClosedLoop {
         }
 
         // Transmissions, once per evaluation (the buffers are moved out and
-        // back, which does not allocate).
+        // back, which does not allocate; the follower buffer is the kernel's,
+        // sized here on the first call when the kernel has none).
         {
             let mut leaders_sent = std::mem::take(&mut self.leaders_sent);
-            let mut followers_sent = std::mem::take(&mut self.followers_sent);
+            let mut followers_sent = std::mem::take(&mut self.kernel.followers_sent);
+            followers_sent.resize(lay.n_followers * l, 0.0);
             let sent = self.transmissions(t, y, &mut leaders_sent, &mut followers_sent);
             self.leaders_sent = leaders_sent;
-            self.followers_sent = followers_sent;
+            self.kernel.followers_sent = followers_sent;
             sent?;
         }
 
-        for (i, agent) in self.agents.iter().enumerate() {
+        for i in 0..lay.n_followers {
+            let fr = self.kernel.foll[i];
+            let agent = &self.types[fr.ty as usize];
             let zeta = &y[lay.zeta_range(i)];
             let theta = y[lay.theta + i];
             let rho = y[lay.rho + i];
@@ -597,16 +758,17 @@ impl ClosedLoop {
                 &self.graph,
                 i,
                 zeta,
-                &self.followers_sent,
+                &self.kernel.followers_sent,
                 &self.leaders_sent,
                 &mut self.xi,
             )?;
-            let gamma_o: &[f64] = match &agent.observer_attack {
-                Some(a) => {
-                    a.eval(t_attack, &mut self.gamma_o);
-                    &self.gamma_o
-                }
-                None => &[],
+            let gamma_o: &[f64] = if fr.obs == 0 {
+                &[]
+            } else {
+                self.kernel
+                    .attacks
+                    .eval_slot(t_attack, fr.obs, &mut self.gamma_o);
+                &self.gamma_o
             };
             let (head, tail) = dy.split_at_mut(lay.theta);
             let dzeta = &mut head[lay.zeta_range(i)];
@@ -624,14 +786,9 @@ impl ClosedLoop {
             };
             dy[lay.rho + i] = drho;
 
-            // Plant.
-            let gamma_a: &[f64] = match &agent.actuator_attack {
-                Some(a) => {
-                    a.eval(t_attack, &mut self.gamma_a[..mi]);
-                    &self.gamma_a[..mi]
-                }
-                None => &self.zeros_m[..mi],
-            };
+            // Plant (slot 0 is the zero block: unattacked).
+            let gamma_a = &mut self.gamma_a[..mi];
+            self.kernel.attacks.eval_slot(t_attack, fr.act, gamma_a);
             agent
                 .plant
                 .derivative_attacked(x, u, gamma_a, &mut dy[lay.x_range(i)]);

@@ -25,6 +25,9 @@
 use std::collections::HashSet;
 use std::fmt::Write as _;
 
+use crate::SimError;
+use crate::scenario::Scenario;
+
 /// SplitMix64 (Steele, Lea, Flood 2014): a small deterministic generator.
 #[derive(Debug, Clone)]
 pub struct SplitMix64(u64);
@@ -120,90 +123,170 @@ rtol = 1.0e-6
 atol = 1.0e-9
 "#;
 
-/// The text of a generated scenario with `n` followers (n ≥ 1), seeded.
-#[must_use]
-pub fn generate_scenario(n: usize, seed: u64) -> String {
-    let n = n.max(1);
-    let m = GENERATED_LEADERS;
-    let mut rng = SplitMix64::new(seed);
-    let sig_f: Vec<f64> = (0..n).map(|_| rng.sign()).collect();
-    let sig_l: Vec<f64> = (0..m).map(|_| rng.sign()).collect();
-    // Random visiting order (Fisher–Yates).
-    let mut order: Vec<usize> = (0..n).collect();
-    for k in (1..n).rev() {
-        let j = rng.below(k + 1);
-        order.swap(k, j);
-    }
-    let mut edges: HashSet<(usize, usize)> = HashSet::with_capacity(3 * n);
-    let mut edge_list: Vec<(usize, usize)> = Vec::with_capacity(3 * n);
-    let mut pins: HashSet<(usize, usize)> = HashSet::new();
-    let mut pin_list: Vec<(usize, usize)> = Vec::new();
-    for (pos, &i) in order.iter().enumerate() {
-        if pos < m {
-            pins.insert((pos, i));
-            pin_list.push((pos, i));
-        } else {
-            let j = order[rng.below(pos)];
-            edges.insert((j, i));
-            edge_list.push((j, i));
+/// Every random draw of one generated scenario, in the order the text is
+/// written (so the text and the in-memory scenario share one source).
+struct Plan {
+    n: usize,
+    seed: u64,
+    edges: Vec<(usize, usize, f64)>,
+    pins: Vec<(usize, usize, f64)>,
+    leaders_x0: Vec<[f64; 2]>,
+    /// x(0) of every follower, concatenated (types in turn: 2, 2, 3 states).
+    followers_x0: Vec<f64>,
+    /// (k, κ) of the actuator then the observer attack of every follower.
+    attacks: Vec<([f64; 2], [f64; 2])>,
+}
+
+const TYPES: [&str; 3] = ["type_a", "type_b", "type_c"];
+
+fn type_dim(i: usize) -> usize {
+    if i % 3 == 2 { 3 } else { 2 }
+}
+
+impl Plan {
+    fn draw(n: usize, seed: u64) -> Plan {
+        let n = n.max(1);
+        let m = GENERATED_LEADERS;
+        let mut rng = SplitMix64::new(seed);
+        let sig_f: Vec<f64> = (0..n).map(|_| rng.sign()).collect();
+        let sig_l: Vec<f64> = (0..m).map(|_| rng.sign()).collect();
+        // Random visiting order (Fisher–Yates).
+        let mut order: Vec<usize> = (0..n).collect();
+        for k in (1..n).rev() {
+            let j = rng.below(k + 1);
+            order.swap(k, j);
         }
-    }
-    for _ in 0..n / 20 {
-        let p = (rng.below(m), rng.below(n));
-        if pins.insert(p) {
-            pin_list.push(p);
-        }
-    }
-    if n > 1 {
-        let target = edge_list.len() + 2 * n;
-        let mut tries = 0;
-        while edge_list.len() < target && tries < 20 * n {
-            tries += 1;
-            let (j, i) = (rng.below(n), rng.below(n));
-            if j != i && edges.insert((j, i)) {
+        let mut edges: HashSet<(usize, usize)> = HashSet::with_capacity(3 * n);
+        let mut edge_list: Vec<(usize, usize)> = Vec::with_capacity(3 * n);
+        let mut pins: HashSet<(usize, usize)> = HashSet::new();
+        let mut pin_list: Vec<(usize, usize)> = Vec::new();
+        for (pos, &i) in order.iter().enumerate() {
+            if pos < m {
+                pins.insert((pos, i));
+                pin_list.push((pos, i));
+            } else {
+                let j = order[rng.below(pos)];
+                edges.insert((j, i));
                 edge_list.push((j, i));
             }
         }
+        for _ in 0..n / 20 {
+            let p = (rng.below(m), rng.below(n));
+            if pins.insert(p) {
+                pin_list.push(p);
+            }
+        }
+        if n > 1 {
+            let target = edge_list.len() + 2 * n;
+            let mut tries = 0;
+            while edge_list.len() < target && tries < 20 * n {
+                tries += 1;
+                let (j, i) = (rng.below(n), rng.below(n));
+                if j != i && edges.insert((j, i)) {
+                    edge_list.push((j, i));
+                }
+            }
+        }
+        drop((edges, pins, order));
+        let leaders_x0: Vec<[f64; 2]> = (0..m)
+            .map(|_| {
+                let a = rng.range(-1.5, 1.5);
+                [a, rng.range(-1.5, 1.5)]
+            })
+            .collect();
+        let mut followers_x0 = Vec::with_capacity(3 * n);
+        for i in 0..n {
+            for _ in 0..type_dim(i) {
+                followers_x0.push(rng.range(-2.0, 2.0));
+            }
+        }
+        let edges: Vec<(usize, usize, f64)> = edge_list
+            .iter()
+            .map(|&(j, i)| (j, i, sig_f[i] * sig_f[j] * rng.range(0.5, 1.5)))
+            .collect();
+        drop(edge_list);
+        let pins: Vec<(usize, usize, f64)> = pin_list
+            .iter()
+            .map(|&(r, i)| (r, i, sig_f[i] * sig_l[r] * rng.range(0.5, 1.5)))
+            .collect();
+        let attacks = (0..2 * n)
+            .map(|_| {
+                let mut k = [0.0; 2];
+                for v in &mut k {
+                    let sign = rng.sign();
+                    *v = sign * rng.range(0.8, 4.5);
+                }
+                let mut kappa = [0.0; 2];
+                for v in &mut kappa {
+                    *v = rng.range(0.05, 0.45);
+                }
+                (k, kappa)
+            })
+            .collect();
+        Plan {
+            n,
+            seed,
+            edges,
+            pins,
+            leaders_x0,
+            followers_x0,
+            attacks,
+        }
     }
 
+    fn name(&self) -> String {
+        format!("generated-n{}-s{}", self.n, self.seed)
+    }
+
+    fn description(&self) -> String {
+        format!(
+            "{} followers, {} leaders, random signed digraph (seed {})",
+            self.n, GENERATED_LEADERS, self.seed
+        )
+    }
+}
+
+/// The text of a generated scenario with `n` followers (n ≥ 1), seeded.
+#[must_use]
+pub fn generate_scenario(n: usize, seed: u64) -> String {
+    let p = Plan::draw(n, seed);
+    let (n, m) = (p.n, GENERATED_LEADERS);
     let mut s = String::with_capacity(400 * n + 4096);
     let _ = writeln!(
         s,
         "# Generated by `paboc generate --followers {n} --seed {seed}`: random structurally\n\
          # balanced signed digraph, mean in-degree 3, M = {m} leaders, EU-FDI on every follower."
     );
-    let _ = writeln!(s, "name = \"generated-n{n}-s{seed}\"");
-    let _ = writeln!(
-        s,
-        "description = \"{n} followers, {m} leaders, random signed digraph (seed {seed})\""
-    );
+    let _ = writeln!(s, "name = \"{}\"", p.name());
+    let _ = writeln!(s, "description = \"{}\"", p.description());
     s.push_str(HEADER);
-    for r in 0..m {
+    for (r, x0) in p.leaders_x0.iter().enumerate() {
         let _ = writeln!(
             s,
             "\n[[leader]]\nid = {}\nx0 = [{:?}, {:?}]",
             n + r + 1,
-            rng.range(-1.5, 1.5),
-            rng.range(-1.5, 1.5)
+            x0[0],
+            x0[1]
         );
     }
-    let types = ["type_a", "type_b", "type_c"];
+    let mut off = 0;
     for i in 0..n {
-        let t = types[i % 3];
-        let dim = if t == "type_c" { 3 } else { 2 };
-        let x0: Vec<String> = (0..dim)
-            .map(|_| format!("{:?}", rng.range(-2.0, 2.0)))
+        let dim = type_dim(i);
+        let x0: Vec<String> = p.followers_x0[off..off + dim]
+            .iter()
+            .map(|v| format!("{v:?}"))
             .collect();
+        off += dim;
         let _ = writeln!(
             s,
-            "\n[[follower]]\nid = {}\ntype = \"{t}\"\nx0 = [{}]",
+            "\n[[follower]]\nid = {}\ntype = \"{}\"\nx0 = [{}]",
             i + 1,
+            TYPES[i % 3],
             x0.join(", ")
         );
     }
     s.push_str("\n[graph]\nedges = [\n");
-    for &(j, i) in &edge_list {
-        let w = sig_f[i] * sig_f[j] * rng.range(0.5, 1.5);
+    for &(j, i, w) in &p.edges {
         let _ = writeln!(
             s,
             "  {{ from = {}, to = {}, weight = {w:?} }},",
@@ -212,8 +295,7 @@ pub fn generate_scenario(n: usize, seed: u64) -> String {
         );
     }
     s.push_str("]\npinning = [\n");
-    for &(r, i) in &pin_list {
-        let g = sig_f[i] * sig_l[r] * rng.range(0.5, 1.5);
+    for &(r, i, g) in &p.pins {
         let _ = writeln!(
             s,
             "  {{ leader = {}, follower = {}, gain = {g:?} }},",
@@ -222,31 +304,127 @@ pub fn generate_scenario(n: usize, seed: u64) -> String {
         );
     }
     s.push_str("]\n");
-    for i in 0..n {
-        for layer in ["actuator", "observer"] {
-            let k: Vec<String> = (0..2)
-                .map(|_| format!("{:?}", rng.sign() * rng.range(0.8, 4.5)))
-                .collect();
-            let kappa: Vec<String> = (0..2)
-                .map(|_| format!("{:?}", rng.range(0.05, 0.45)))
-                .collect();
-            let _ = writeln!(
-                s,
-                "\n[[attack]]\nfollower = {}\nlayer = \"{layer}\"\nkind = \"exponential\"\n\
-                 onset = 8.0\nk = [{}]\nkappa = [{}]",
-                i + 1,
-                k.join(", "),
-                kappa.join(", ")
-            );
-        }
+    for (c, (k, kappa)) in p.attacks.iter().enumerate() {
+        let layer = if c % 2 == 0 { "actuator" } else { "observer" };
+        let _ = writeln!(
+            s,
+            "\n[[attack]]\nfollower = {}\nlayer = \"{layer}\"\nkind = \"exponential\"\n\
+             onset = 8.0\nk = [{:?}, {:?}]\nkappa = [{:?}, {:?}]",
+            c / 2 + 1,
+            k[0],
+            k[1],
+            kappa[0],
+            kappa[1]
+        );
     }
     s
+}
+
+/// The scenario [`generate_scenario`]`(n, seed)` describes, built in memory:
+/// equal (`==`) to `Scenario::from_toml_str(&generate_scenario(n, seed), file)`
+/// (tested), without the text (≈ 250 bytes per follower) and its parse
+/// (≈ 20 KB per follower peak at N = 10⁵). The fixed part (exosystem, types,
+/// gains, masks, settings) is parsed from a three-follower document of the
+/// same header; followers, graph and attacks are filled in directly. The
+/// construction is valid by design (see the module docs), so the validator's
+/// per-entry checks are not repeated; the graph goes through its builder.
+///
+/// # Errors
+/// [`SimError::Scenario`] or [`SimError::Graph`] only if the fixed part or the
+/// graph were rejected (a bug: the text path would reject them too).
+pub fn generated_scenario(n: usize, seed: u64, file: &str) -> Result<Scenario, SimError> {
+    use crate::scenario::{AttackEntry, AttackLayer, AttackParams, LeaderSpec};
+    use nalgebra::DVector;
+    let p = Plan::draw(n, seed);
+    let (n, m) = (p.n, GENERATED_LEADERS);
+    // Template: the same header, one follower of each type, leaders 4..8.
+    let mut t = String::from("version = 1\n");
+    t.push_str(HEADER.trim_start_matches("version = 1\n"));
+    for r in 0..m {
+        let _ = writeln!(t, "\n[[leader]]\nid = {}\nx0 = [0.0, 0.0]", 3 + r + 1);
+    }
+    for (i, ty) in TYPES.iter().enumerate() {
+        let x0 = vec!["0.0"; type_dim(i)].join(", ");
+        let _ = writeln!(
+            t,
+            "\n[[follower]]\nid = {}\ntype = \"{ty}\"\nx0 = [{x0}]",
+            i + 1
+        );
+    }
+    t.push_str(
+        "\n[graph]\nedges = []\npinning = [\n  { leader = 4, follower = 1, gain = 1.0 },\n  \
+         { leader = 4, follower = 2, gain = 1.0 },\n  { leader = 4, follower = 3, gain = 1.0 },\n]\n",
+    );
+    let mut sc = Scenario::from_toml_str(&t, file)?;
+    drop(t);
+    sc.name = p.name();
+    sc.description = p.description();
+    sc.leaders = p
+        .leaders_x0
+        .iter()
+        .enumerate()
+        .map(|(r, x0)| LeaderSpec {
+            id: n + r + 1,
+            x0: DVector::from_column_slice(x0),
+        })
+        .collect();
+    let templates = std::mem::take(&mut sc.followers);
+    let mut followers = Vec::with_capacity(n);
+    let mut off = 0;
+    for i in 0..n {
+        let dim = type_dim(i);
+        let mut f = templates[i % 3].clone();
+        f.id = i + 1;
+        f.x0 = DVector::from_column_slice(&p.followers_x0[off..off + dim]);
+        off += dim;
+        followers.push(f);
+    }
+    sc.followers = followers;
+    let mut b = paboc_graph::SignedDigraph::builder(n, m);
+    for &(j, i, w) in &p.edges {
+        b = b.edge(j, i, w);
+    }
+    for &(r, i, g) in &p.pins {
+        b = b.pin(r, i, g);
+    }
+    sc.graph = b.build()?;
+    sc.attacks = p
+        .attacks
+        .iter()
+        .enumerate()
+        .map(|(c, (k, kappa))| AttackEntry {
+            follower: c / 2,
+            layer: if c % 2 == 0 {
+                AttackLayer::Actuator
+            } else {
+                AttackLayer::Observer
+            },
+            kind: "exponential".to_owned(),
+            signal: AttackParams::Exponential {
+                k: k.to_vec(),
+                kappa: kappa.to_vec(),
+                from_onset: false,
+                onset: 8.0,
+                end: None,
+            },
+        })
+        .collect();
+    Ok(sc)
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::scenario::Scenario;
+
+    #[test]
+    fn in_memory_scenario_equals_parsed_text() {
+        for (n, seed) in [(1, 1), (4, 9), (60, 3)] {
+            let text = generate_scenario(n, seed);
+            let parsed = Scenario::from_toml_str(&text, "gen.toml").unwrap();
+            let built = generated_scenario(n, seed, "gen.toml").unwrap();
+            assert_eq!(built, parsed, "n = {n}, seed = {seed}");
+        }
+    }
 
     #[test]
     fn generated_scenario_parses_is_balanced_and_deterministic() {
