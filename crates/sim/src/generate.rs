@@ -14,7 +14,13 @@
 //! - 2N further random edges (no self-loops, no duplicates), so the mean
 //!   in-degree is 3;
 //! - the paper's three follower types in turn (1, 2, 3, 1, ...), random
-//!   x(0) ∈ [−2, 2), the paper's exosystem, gains, masks and horizon;
+//!   x(0) ∈ [−2, 2), the paper's exosystem, gains, masks and horizon, with two
+//!   changes: the follower mask's φᶠ is lowered to half the graph's gain
+//!   margin when the paper's 0.5 would leave it ([`follower_mask_phi`]: with
+//!   few pinned followers 1 + 0.5 exceeds c* and the masked exp(ϑ) observer
+//!   blows up in finite time), and the compensator has the boundary-layer
+//!   floor β_min = 0.1 (the literal law chatters: a 30-follower run takes
+//!   ≈ 10³× longer);
 //! - EU-FDI attacks γ = k·e^{κt} from t = 8 s on both layers of every
 //!   follower, |k| ∈ [0.8, 4.5), κ ∈ [0.05, 0.45) (the paper's ranges).
 //!
@@ -97,7 +103,7 @@ U = [[1.0, 0.0], [0.0, 1.0]]
 q = 1.0
 alpha = 1.0
 c = 0.1
-beta_min = 0.0
+beta_min = 0.1
 
 [masks.leader]
 phi = 0.5
@@ -106,7 +112,7 @@ delta = 0.3
 offset = [1.0, -1.0]
 
 [masks.follower]
-phi = 0.5
+phi = PHI_F
 sigma = 0.3
 offset = [-1.0, 1.0]
 
@@ -238,11 +244,43 @@ impl Plan {
         format!("generated-n{}-s{}", self.n, self.seed)
     }
 
+    /// The graph of the plan (valid by construction).
+    fn graph(&self) -> Result<paboc_graph::SignedDigraph, SimError> {
+        let mut b = paboc_graph::SignedDigraph::builder(self.n, GENERATED_LEADERS);
+        for &(j, i, w) in &self.edges {
+            b = b.edge(j, i, w);
+        }
+        for &(r, i, g) in &self.pins {
+            b = b.pin(r, i, g);
+        }
+        Ok(b.build()?)
+    }
+
+    /// The header with the follower mask's φᶠ filled in.
+    fn header(phi_f: f64) -> String {
+        HEADER.replace("phi = PHI_F", &format!("phi = {phi_f:?}"))
+    }
+
     fn description(&self) -> String {
         format!(
             "{} followers, {} leaders, random signed digraph (seed {})",
             self.n, GENERATED_LEADERS, self.seed
         )
+    }
+}
+
+/// The follower mask's φᶠ for a graph: the paper's 0.5, or half the gain
+/// margin c* − 1 when that is smaller, so that 1 + φᶠ < c* and the masked
+/// exp(ϑ) observer stays stable from t = 0 (docs/masks.md, "Follower mask and
+/// observer stability"). c* from [`paboc_graph::SignedDigraph::gain_margin`]
+/// (lower end of the bracket, relative width 1e-6).
+#[must_use]
+pub fn follower_mask_phi(graph: &paboc_graph::SignedDigraph) -> f64 {
+    let m = graph.gain_margin(1e-6, 20_000);
+    if m.lower.is_finite() {
+        (0.5 * (m.lower - 1.0)).clamp(1e-6, 0.5)
+    } else {
+        0.5
     }
 }
 
@@ -259,7 +297,9 @@ pub fn generate_scenario(n: usize, seed: u64) -> String {
     );
     let _ = writeln!(s, "name = \"{}\"", p.name());
     let _ = writeln!(s, "description = \"{}\"", p.description());
-    s.push_str(HEADER);
+    // The plan's graph is valid by construction (see the module docs).
+    let phi_f = p.graph().map_or(0.5, |g| follower_mask_phi(&g));
+    s.push_str(&Plan::header(phi_f));
     for (r, x0) in p.leaders_x0.iter().enumerate() {
         let _ = writeln!(
             s,
@@ -339,7 +379,9 @@ pub fn generated_scenario(n: usize, seed: u64, file: &str) -> Result<Scenario, S
     let (n, m) = (p.n, GENERATED_LEADERS);
     // Template: the same header, one follower of each type, leaders 4..8.
     let mut t = String::from("version = 1\n");
-    t.push_str(HEADER.trim_start_matches("version = 1\n"));
+    let graph = p.graph()?;
+    let phi_f = follower_mask_phi(&graph);
+    t.push_str(Plan::header(phi_f).trim_start_matches("version = 1\n"));
     for r in 0..m {
         let _ = writeln!(t, "\n[[leader]]\nid = {}\nx0 = [0.0, 0.0]", 3 + r + 1);
     }
@@ -380,14 +422,7 @@ pub fn generated_scenario(n: usize, seed: u64, file: &str) -> Result<Scenario, S
         followers.push(f);
     }
     sc.followers = followers;
-    let mut b = paboc_graph::SignedDigraph::builder(n, m);
-    for &(j, i, w) in &p.edges {
-        b = b.edge(j, i, w);
-    }
-    for &(r, i, g) in &p.pins {
-        b = b.pin(r, i, g);
-    }
-    sc.graph = b.build()?;
+    sc.graph = graph;
     sc.attacks = p
         .attacks
         .iter()
