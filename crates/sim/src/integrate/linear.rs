@@ -265,12 +265,60 @@ pub trait LinearSolver {
 
 /// Dense LU with partial (row) pivoting on a preallocated column-major buffer.
 ///
-/// Cost `n³/3` flops per factorisation and `n²` per solve; suited to `n` up to a few hundred.
+/// Cost `n³/3` flops per factorisation; suited to `n` up to a few hundred. After each
+/// factorisation the non-zeros of L and U are gathered column by column, so a solve costs
+/// `2·nnz(L + U)` flops instead of `2n²` (the closed loop's iteration matrix keeps ≈ 22 % of
+/// its entries through elimination: 423–460 of 44² on the paper's loop). Zeros are skipped
+/// exactly: for finite data the solution is bitwise the same as the dense triangular solves.
 #[derive(Clone, Debug, Default)]
 pub struct DenseLu {
     n: usize,
     lu: Vec<f64>,
     piv: Vec<usize>,
+    /// Strict lower part of L by columns: `l_ptr[k]..l_ptr[k+1]` index `l_row`/`l_val`.
+    l_ptr: Vec<usize>,
+    l_row: Vec<usize>,
+    l_val: Vec<f64>,
+    /// Strict upper part of U by columns, and U's diagonal.
+    u_ptr: Vec<usize>,
+    u_row: Vec<usize>,
+    u_val: Vec<f64>,
+    u_diag: Vec<f64>,
+}
+
+impl DenseLu {
+    /// Gathers the non-zeros of the factors (O(n²), no allocation once the buffers have grown).
+    fn compress(&mut self) {
+        let n = self.n;
+        let lu = &self.lu;
+        self.l_ptr.clear();
+        self.l_row.clear();
+        self.l_val.clear();
+        self.u_ptr.clear();
+        self.u_row.clear();
+        self.u_val.clear();
+        self.u_diag.clear();
+        self.l_ptr.push(0);
+        self.u_ptr.push(0);
+        for k in 0..n {
+            let col = &lu[k * n..(k + 1) * n];
+            for (i, &v) in col.iter().enumerate() {
+                if v == 0.0 {
+                    continue;
+                }
+                if i < k {
+                    self.u_row.push(i);
+                    self.u_val.push(v);
+                } else if i > k {
+                    self.l_row.push(i);
+                    self.l_val.push(v);
+                }
+            }
+            self.u_diag.push(col[k]);
+            self.l_ptr.push(self.l_row.len());
+            self.u_ptr.push(self.u_row.len());
+        }
+    }
 }
 
 impl DenseLu {
@@ -342,31 +390,31 @@ impl LinearSolver for DenseLu {
                 }
             }
         }
+        self.compress();
         Ok(())
     }
 
     fn solve_in_place(&self, b: &mut [f64]) {
         let n = self.n;
-        let lu = &self.lu;
         for k in 0..n {
             b.swap(k, self.piv[k]);
         }
         for k in 0..n {
             let bk = b[k];
             if bk != 0.0 {
-                let col = &lu[k * n + k + 1..(k + 1) * n];
-                for (x, l) in b[k + 1..].iter_mut().zip(col) {
-                    *x -= l * bk;
+                let r = self.l_ptr[k]..self.l_ptr[k + 1];
+                for (&i, &l) in self.l_row[r.clone()].iter().zip(&self.l_val[r]) {
+                    b[i] -= l * bk;
                 }
             }
         }
         for k in (0..n).rev() {
-            b[k] /= lu[k * n + k];
+            b[k] /= self.u_diag[k];
             let bk = b[k];
             if bk != 0.0 {
-                let col = &lu[k * n..k * n + k];
-                for (x, u) in b[..k].iter_mut().zip(col) {
-                    *x -= u * bk;
+                let r = self.u_ptr[k]..self.u_ptr[k + 1];
+                for (&i, &u) in self.u_row[r.clone()].iter().zip(&self.u_val[r]) {
+                    b[i] -= u * bk;
                 }
             }
         }
@@ -582,8 +630,8 @@ impl LinearSolver for SparseLu {
 /// default linear solver of the simulation driver.
 #[derive(Debug)]
 pub enum AutoLu {
-    /// [`DenseLu`].
-    Dense(DenseLu),
+    /// [`DenseLu`] (boxed, like the sparse variant: the enum stays one pointer wide).
+    Dense(Box<DenseLu>),
     /// [`SparseLu`] (boxed: it is much larger than the dense variant).
     Sparse(Box<SparseLu>),
 }
@@ -597,7 +645,7 @@ impl AutoLu {
         if dim >= Self::SPARSE_FROM {
             Self::Sparse(Box::default())
         } else {
-            Self::Dense(DenseLu::new())
+            Self::Dense(Box::default())
         }
     }
 }

@@ -2,7 +2,7 @@
 //! rename it over the final name.
 
 use std::fs::File;
-use std::io::{BufWriter, Write};
+use std::io::{BufWriter, Seek, SeekFrom, Write};
 use std::path::{Path, PathBuf};
 
 use crate::record::RecordError;
@@ -42,6 +42,54 @@ fn sync_parent(path: &Path) {
     }
 }
 
+/// A file that hands its data to the disk while it is written: after every
+/// [`TrickleSyncFile::CHUNK`] bytes it calls `fdatasync`, so the `fsync` that
+/// precedes the final rename only has the last chunk left to flush. The
+/// syncs happen on the thread that writes (the recorders' background thread
+/// in [`crate::record::CsvMcapRecorder::background`] mode), overlapping the
+/// computation instead of adding ≈ 2 ms per MB at the end of a run.
+#[derive(Debug)]
+pub struct TrickleSyncFile {
+    file: File,
+    unsynced: u64,
+}
+
+impl TrickleSyncFile {
+    /// Bytes written between two `fdatasync` calls (1 MiB).
+    pub const CHUNK: u64 = 1 << 20;
+
+    /// Wraps an open file.
+    pub fn new(file: File) -> Self {
+        Self { file, unsynced: 0 }
+    }
+
+    /// The file.
+    pub fn into_inner(self) -> File {
+        self.file
+    }
+}
+
+impl Write for TrickleSyncFile {
+    fn write(&mut self, buf: &[u8]) -> std::io::Result<usize> {
+        let n = self.file.write(buf)?;
+        self.unsynced += n as u64;
+        if self.unsynced >= Self::CHUNK {
+            self.file.sync_data()?;
+            self.unsynced = 0;
+        }
+        Ok(n)
+    }
+    fn flush(&mut self) -> std::io::Result<()> {
+        self.file.flush()
+    }
+}
+
+impl Seek for TrickleSyncFile {
+    fn seek(&mut self, pos: SeekFrom) -> std::io::Result<u64> {
+        self.file.seek(pos)
+    }
+}
+
 /// A buffered file that appears under its final name only when
 /// [`commit`](AtomicFile::commit)ted.
 ///
@@ -52,7 +100,7 @@ fn sync_parent(path: &Path) {
 pub struct AtomicFile {
     path: PathBuf,
     tmp: PathBuf,
-    out: Option<BufWriter<File>>,
+    out: Option<BufWriter<TrickleSyncFile>>,
 }
 
 impl AtomicFile {
@@ -68,7 +116,10 @@ impl AtomicFile {
         Ok(Self {
             path,
             tmp,
-            out: Some(BufWriter::with_capacity(1 << 16, file)),
+            out: Some(BufWriter::with_capacity(
+                1 << 16,
+                TrickleSyncFile::new(file),
+            )),
         })
     }
 
@@ -81,7 +132,7 @@ impl AtomicFile {
     ///
     /// # Panics
     /// Never: the writer is only taken by `commit`, which consumes `self`.
-    pub fn writer(&mut self) -> &mut BufWriter<File> {
+    pub fn writer(&mut self) -> &mut BufWriter<TrickleSyncFile> {
         self.out.as_mut().expect("writer present until commit")
     }
 
@@ -93,7 +144,8 @@ impl AtomicFile {
         let out = self.out.take().expect("writer present until commit");
         let file = out
             .into_inner()
-            .map_err(|e| RecordError::io("write", &self.tmp, e.into_error()))?;
+            .map_err(|e| RecordError::io("write", &self.tmp, e.into_error()))?
+            .into_inner();
         file.sync_all()
             .map_err(|e| RecordError::io("sync", &self.tmp, e))?;
         drop(file);

@@ -5,7 +5,7 @@ use std::fs::File;
 use std::io::BufWriter;
 use std::path::{Path, PathBuf};
 
-use crate::record::atomic::{sync_and_rename, tmp_path};
+use crate::record::atomic::{TrickleSyncFile, sync_and_rename, tmp_path};
 use crate::record::{ChannelSpec, FormattedRow, RecordError, Recorder, check_row, validate_specs};
 
 /// The file name used by [`McapRecorder::new`].
@@ -18,7 +18,7 @@ pub const MCAP_FILE_NAME: &str = "run.mcap";
 pub struct McapRecorder {
     path: PathBuf,
     tmp: PathBuf,
-    writer: Option<mcap::Writer<BufWriter<File>>>,
+    writer: Option<mcap::Writer<BufWriter<TrickleSyncFile>>>,
     channels: Vec<ChannelSpec>,
     /// Per channel: MCAP channel id, next sequence number, JSON key prefixes
     /// (`{"t":`, then `,"<column>":` for each column).
@@ -184,7 +184,10 @@ impl Recorder for McapRecorder {
             .profile("")
             .library(concat!("paboc-sim ", env!("CARGO_PKG_VERSION")));
         let mut w = opts
-            .create(BufWriter::with_capacity(1 << 16, file))
+            .create(BufWriter::with_capacity(
+                1 << 16,
+                TrickleSyncFile::new(file),
+            ))
             .map_err(|e| self.mcap_err(e))?;
         let meta = BTreeMap::new();
         for ch in channels {

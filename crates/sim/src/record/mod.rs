@@ -109,7 +109,7 @@ mod memory;
 mod progress;
 mod text;
 
-pub use crate::record::atomic::{AtomicFile, atomic_write, write_json_atomic};
+pub use crate::record::atomic::{AtomicFile, TrickleSyncFile, atomic_write, write_json_atomic};
 pub use crate::record::combined::CsvMcapRecorder;
 pub use crate::record::csv::CsvRecorder;
 pub use crate::record::error::RecordError;
