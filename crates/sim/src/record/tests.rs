@@ -616,6 +616,24 @@ fn atomic_writes() {
 
     atomic_write(&p, b"replaced").unwrap();
     assert_eq!(std::fs::read(&p).unwrap(), b"replaced");
+
+    // Several trickle-sync chunks (1 MiB each) through an AtomicFile: the
+    // content arrives whole and in order, and only after the commit.
+    {
+        use std::io::Write;
+        let big = dir.path().join("big.bin");
+        let mut f = AtomicFile::create(&big).unwrap();
+        let chunk: Vec<u8> = (0..=255u8).cycle().take(100_003).collect();
+        for _ in 0..35 {
+            f.write_all(&chunk).unwrap();
+        }
+        assert!(!big.exists());
+        f.commit().unwrap();
+        let back = std::fs::read(&big).unwrap();
+        assert_eq!(back.len(), 35 * chunk.len());
+        assert!(back.chunks(chunk.len()).all(|c| c == chunk.as_slice()));
+        assert!(back.len() as u64 > 3 * crate::record::TrickleSyncFile::CHUNK);
+    }
 }
 
 #[test]
