@@ -121,9 +121,17 @@ impl Writer {
     }
 
     fn finish(&mut self) -> Result<(), RecordError> {
-        let a = self.csv.finish();
-        let b = self.mcap.finish();
-        a.and(b)
+        // The MCAP and the CSV files are committed (fsync, rename) concurrently:
+        // the waits for the disk overlap instead of adding up.
+        let (csv, mcap) = (&mut self.csv, &mut self.mcap);
+        std::thread::scope(|s| {
+            let h = s.spawn(|| mcap.finish());
+            let a = csv.finish();
+            let b = h
+                .join()
+                .unwrap_or(Err(RecordError::State("the MCAP commit panicked")));
+            a.and(b)
+        })
     }
 }
 

@@ -128,14 +128,21 @@ impl Recorder for CsvRecorder {
             State::Started => {}
         }
         self.state = State::Finished;
-        let mut first = Ok(());
-        for f in self.files.drain(..) {
-            let res = f.commit();
-            if first.is_ok() {
-                first = res;
+        // One file per channel, committed (fsync, rename) concurrently.
+        let files: Vec<_> = self.files.drain(..).collect();
+        std::thread::scope(|s| {
+            let handles: Vec<_> = files.into_iter().map(|f| s.spawn(|| f.commit())).collect();
+            let mut first = Ok(());
+            for h in handles {
+                let res = h
+                    .join()
+                    .unwrap_or(Err(RecordError::State("a CSV commit panicked")));
+                if first.is_ok() {
+                    first = res;
+                }
             }
-        }
-        first
+            first
+        })
     }
 }
 
