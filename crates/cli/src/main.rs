@@ -172,6 +172,17 @@ enum Command {
         /// Python interpreter for the peer.
         #[arg(long, default_value = "python3")]
         python: String,
+        /// Also print the scaling table: one RHS on generated scenarios
+        /// (ns/follower on 1 thread and on rayon, bandwidth bound, peak RSS).
+        #[arg(long)]
+        scale: bool,
+        /// Follower counts of the scaling table.
+        #[arg(long, value_delimiter = ',', default_values_t = paboc_sim::scale::DEFAULT_SIZES)]
+        scale_sizes: Vec<usize>,
+        /// Internal: measure one row of the scaling table in this process
+        /// (`mem:N:GBps` or `toml:N:GBps`).
+        #[arg(long, hide = true)]
+        scale_child: Option<String>,
     },
     /// Write a random large scenario: structurally balanced sparse signed
     /// digraph (mean in-degree 3), 5 leaders, the paper's follower types in
@@ -403,7 +414,13 @@ fn dispatch(cli: Cli) -> Result<u8, Failure> {
             peer_runs,
             out,
             python,
+            scale,
+            scale_sizes,
+            scale_child,
         } => {
+            if let Some(spec) = scale_child {
+                return perf_cmd::scale_child(&spec).map_err(invalid).map(|()| 0);
+            }
             let args = perf_cmd::BenchArgs {
                 runs,
                 peer_runs,
@@ -413,6 +430,9 @@ fn dispatch(cli: Cli) -> Result<u8, Failure> {
                 python,
             };
             let agree = perf_cmd::bench(&args).map_err(invalid)?;
+            if scale {
+                perf_cmd::scale_table(&scale_sizes).map_err(invalid)?;
+            }
             Ok(if agree { 0 } else { 1 })
         }
         Command::Generate {

@@ -424,6 +424,79 @@ pub fn sweep_merge(inputs: &[PathBuf], out: &Path) -> Result<usize> {
     Ok(rows.len())
 }
 
+/// Prints the scaling table of [`paboc_sim::scale`]: the triad bandwidth in
+/// this process, then one row per N and path, each measured in a child
+/// process (`paboc bench --scale-child ...`) so its peak RSS is its own.
+///
+/// # Errors
+/// A child process fails.
+pub fn scale_table(sizes: &[usize]) -> Result<()> {
+    use paboc_sim::scale::{LEGEND, Path, memory_header, toml_header, triad_bandwidth};
+    let exe = std::env::current_exe().context("locating the paboc executable")?;
+    let threads = rayon::current_num_threads();
+    let bw1 = triad_bandwidth(1)?;
+    let bwp = triad_bandwidth(threads)?;
+    let bw = bw1.max(bwp);
+    println!("\nscaling (generated scenarios, seed 1, proposed protocol, one RHS at a new t)");
+    println!(
+        "memory bandwidth (triad, 3 x 64 MiB, best of 5): {bw1:.2} GB/s on 1 thread, \
+         {bwp:.2} GB/s on {threads}; bound uses {bw:.2} GB/s"
+    );
+    let row = |path: Path, n: usize| -> Result<()> {
+        let out = Command::new(&exe)
+            .args(["bench", "--scale-child"])
+            .arg(format!("{}:{n}:{bw}", path.as_str()))
+            .output()
+            .context("starting a scale child process")?;
+        if !out.status.success() {
+            bail!(
+                "scale child (N = {n}, {}) failed: {}",
+                path.as_str(),
+                String::from_utf8_lossy(&out.stderr).trim()
+            );
+        }
+        print!("{}", String::from_utf8_lossy(&out.stdout));
+        Ok(())
+    };
+    println!("\nin memory (generated_scenario + ClosedLoop::from_scenario):");
+    println!("{}", memory_header());
+    for &n in sizes {
+        row(Path::Memory, n)?;
+    }
+    println!("\nTOML path (generated text -> Scenario::from_toml_str -> from_scenario):");
+    println!("{}", toml_header());
+    for &n in sizes {
+        row(Path::Toml, n)?;
+    }
+    println!("\n{LEGEND}");
+    Ok(())
+}
+
+/// One row of the scaling table, measured in this process (`mem:N:GBps` or
+/// `toml:N:GBps`).
+///
+/// # Errors
+/// A malformed specification or a failed measurement.
+pub fn scale_child(spec: &str) -> Result<()> {
+    let mut it = spec.split(':');
+    let path = it
+        .next()
+        .and_then(paboc_sim::scale::Path::parse)
+        .context("scale child: path must be mem or toml")?;
+    let n: usize = it
+        .next()
+        .and_then(|v| v.parse().ok())
+        .filter(|&n| n >= 1)
+        .context("scale child: N must be a positive integer")?;
+    let bw: f64 = it
+        .next()
+        .and_then(|v| v.parse().ok())
+        .filter(|b: &f64| b.is_finite() && *b > 0.0)
+        .context("scale child: bandwidth must be positive")?;
+    println!("{}", paboc_sim::scale::child_row(path, n, bw)?);
+    Ok(())
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -141,3 +141,47 @@ fn run_writes_complete_files() {
     assert_eq!(summary["protocol"], "standard");
     assert_eq!(summary["status"]["kind"], "completed");
 }
+
+/// `paboc bench --scale` prints the scaling table (rows measured in child
+/// processes); a malformed internal child specification is invalid input.
+#[test]
+fn bench_prints_the_scaling_table() {
+    let d = tmp("bench-scale");
+    let out = paboc()
+        .args([
+            "bench",
+            "--runs",
+            "1",
+            "--scale",
+            "--scale-sizes",
+            "30,60",
+            "--out",
+        ])
+        .arg(&d)
+        .output()
+        .expect("runs");
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert_eq!(
+        out.status.code(),
+        Some(0),
+        "{text}\n{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(text.contains("median"), "{text}");
+    assert!(text.contains("memory bandwidth (triad"), "{text}");
+    for n in ["30", "60"] {
+        let rows: Vec<&str> = text
+            .lines()
+            .filter(|l| l.split_whitespace().next() == Some(n))
+            .collect();
+        // One in-memory row (15 fields) and one TOML row (7 fields).
+        assert_eq!(rows.len(), 2, "{text}");
+        assert_eq!(rows[0].split_whitespace().count(), 15, "{}", rows[0]);
+        assert_eq!(rows[1].split_whitespace().count(), 7, "{}", rows[1]);
+    }
+    let bad = paboc()
+        .args(["bench", "--scale-child", "mem:zero:1"])
+        .output()
+        .expect("runs");
+    assert_eq!(bad.status.code(), Some(2));
+}

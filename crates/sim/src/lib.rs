@@ -49,6 +49,7 @@ pub mod metrics;
 pub mod microgrid;
 pub mod record;
 pub mod run;
+pub mod scale;
 pub mod scenario;
 
 use std::path::PathBuf;
