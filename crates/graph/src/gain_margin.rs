@@ -85,7 +85,8 @@ impl SignedDigraph {
                 isolated,
             };
         }
-        if (0..n).all(|i| self.in_neighbours(i).is_empty()) {
+        if self.follower_links_acyclic() {
+            // Δ⁻¹Ā is nilpotent (a DAG): ρ = 0, every scaling is admissible.
             return GainMargin {
                 lower: f64::INFINITY,
                 upper: f64::INFINITY,
@@ -140,6 +141,33 @@ impl SignedDigraph {
 }
 
 impl SignedDigraph {
+    /// Whether the follower-to-follower links form no directed cycle (Kahn's
+    /// algorithm, O(N + |E|)); also true without any link.
+    fn follower_links_acyclic(&self) -> bool {
+        let n = self.n_followers();
+        // out-degree counts by reversing the in-lists: indeg here is the
+        // number of in-neighbours still to be removed.
+        let mut indeg: Vec<usize> = (0..n).map(|i| self.in_neighbours(i).len()).collect();
+        let mut out: Vec<Vec<usize>> = vec![Vec::new(); n];
+        for i in 0..n {
+            for &(j, _) in self.in_neighbours(i) {
+                out[j].push(i);
+            }
+        }
+        let mut queue: Vec<usize> = (0..n).filter(|&i| indeg[i] == 0).collect();
+        let mut removed = 0;
+        while let Some(j) = queue.pop() {
+            removed += 1;
+            for &i in &out[j] {
+                indeg[i] -= 1;
+                if indeg[i] == 0 {
+                    queue.push(i);
+                }
+            }
+        }
+        removed == n
+    }
+
     /// Collatz–Wielandt lower bound of ρ(Δ⁻¹Ā) on the support of the iterate:
     /// with x̃ = x where x ≥ 10⁻⁹·max x and 0 elsewhere (x̃ ≥ 0, x̃ ≠ 0),
     /// B'x̃ ≥ μx̃ holds for μ = min over the support of (B'x̃)ᵢ/x̃ᵢ, hence
@@ -260,7 +288,15 @@ mod tests {
                 .map(|z| z.norm())
                 .fold(0.0_f64, f64::max);
             let tol = 1e-8 * n as f64;
-            if rho > 1e-12 {
+            // Nilpotent B (acyclic links): the dense spectrum is only rounding
+            // noise (≈ ε^{1/k}), the exact margin is ∞.
+            let mut p = bm.clone();
+            for _ in 1..n {
+                p = &p * &bm;
+            }
+            if p.amax() == 0.0 {
+                prop_assert!(m.lower.is_infinite() && m.upper.is_infinite(), "{m:?}");
+            } else if rho > 1e-12 {
                 let c = 1.0 / rho;
                 prop_assert!(m.lower <= c * (1.0 + tol), "{m:?} vs {c}");
                 prop_assert!(m.upper >= c * (1.0 - tol), "{m:?} vs {c}");
@@ -280,6 +316,19 @@ mod tests {
         let m = g.gain_margin(1e-9, 1000);
         assert_eq!(m.isolated, vec![2]);
         assert_eq!((m.lower, m.upper), (0.0, 0.0));
+    }
+
+    #[test]
+    fn acyclic_links_mean_unbounded_margin_without_iterating() {
+        // A chain 1 → 2 → … → 2000 pinned at its root: ρ(Δ⁻¹Ā) = 0.
+        let n = 2000;
+        let mut b = SignedDigraph::builder(n, 1).pin(0, 0, 1.0);
+        for i in 0..n - 1 {
+            b = b.edge(i, i + 1, if i % 3 == 0 { -1.0 } else { 1.0 });
+        }
+        let m = b.build().unwrap().gain_margin(1e-9, 100_000);
+        assert!(m.lower.is_infinite() && m.upper.is_infinite(), "{m:?}");
+        assert_eq!(m.iterations, 0);
     }
 
     #[test]

@@ -141,7 +141,9 @@ pub fn graph_report(scenario: &Scenario) -> AssumptionReport {
             detail: format!("no containment equilibrium: {e}"),
         }),
     }
-    if let Some(mask) = &scenario.follower_mask {
+    // The margin argument uses the signature similarity A ~ Ā: only on a
+    // balanced graph.
+    if let (Some(mask), StructuralBalance::Balanced(_)) = (&scenario.follower_mask, &balance) {
         items.push(follower_mask_margin(g, mask.phi, mask.sigma));
     }
     let weights: Option<ContainmentWeights> = weights_result.ok();
@@ -183,7 +185,7 @@ pub fn follower_mask_margin(g: &paboc_graph::SignedDigraph, phi: f64, sigma: f64
     let m = g.gain_margin(1e-9, 100_000);
     let c0 = 1.0 + phi;
     let bracket = if m.upper.is_infinite() && m.lower.is_infinite() {
-        "c* = ∞ (no cycle of follower links)".to_owned()
+        "c* = ∞ (the follower links form no directed cycle)".to_owned()
     } else {
         format!("c* ∈ [{:.6}, {:.6}]", m.lower, m.upper)
     };
@@ -204,11 +206,12 @@ pub fn follower_mask_margin(g: &paboc_graph::SignedDigraph, phi: f64, sigma: f64
             detail: format!("1 + φᶠ = {c0} < {bracket}"),
         };
     }
-    // c(t) = 1 + φe^{−σt} falls below c* at t* = ln(φ/(c* − 1))/σ (if c* > 1).
-    let until = if m.upper > 1.0 {
+    // c(t) = 1 + φe^{−σt} is below the bracket's lower end (certainly inside
+    // the margin) from t = ln(φ/(lower − 1))/σ on; here 1 + φ ≥ lower, so t ≥ 0.
+    let until = if m.lower > 1.0 {
         format!(
-            "; the mask factor stays above c* until t ≈ {:.3} s",
-            (phi / (m.upper - 1.0)).ln() / sigma
+            "; the mask factor is inside the margin only from t ≈ {:.3} s on",
+            (phi / (m.lower - 1.0)).ln() / sigma
         )
     } else {
         "; c* ≤ 1: even the unmasked coupling is not an M-matrix".to_owned()

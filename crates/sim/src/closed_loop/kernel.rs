@@ -701,9 +701,20 @@ impl Kernel {
         let max_m = self.v.len();
         if par && l <= 32 && max_m <= 32 {
             // Contiguous blocks of followers; each writes only its own slices.
-            let nblocks = rayon::current_num_threads().max(1) * 4;
+            // A fixed array of jobs on the stack: no allocation per RHS.
+            const MAX_BLOCKS: usize = 256;
+            type Job<'a> = (
+                usize,
+                usize,
+                &'a mut [f64],
+                &'a mut [f64],
+                &'a mut [f64],
+                &'a mut [f64],
+            );
+            let nblocks = (rayon::current_num_threads().max(1) * 4).min(MAX_BLOCKS);
             let per = self.n.div_ceil(nblocks);
-            let mut jobs = Vec::with_capacity(nblocks);
+            let mut jobs: [Option<Job<'_>>; MAX_BLOCKS] = std::array::from_fn(|_| None);
+            let mut n_jobs = 0;
             let (mut dx_r, mut dz_r, mut dt_r, mut dr_r) =
                 (dx_all, dzeta_all, dtheta_all, drho_all);
             let mut a0 = 0;
@@ -720,13 +731,17 @@ impl Kernel {
                 dz_r = r2;
                 dt_r = r3;
                 dr_r = r4;
-                jobs.push((a0, a1, dx, dz, dt, dr));
+                jobs[n_jobs] = Some((a0, a1, dx, dz, dt, dr));
+                n_jobs += 1;
                 a0 = a1;
             }
             use rayon::prelude::*;
-            chk += jobs
-                .into_par_iter()
-                .map(|(a0, a1, dx, dz, dt, dr)| {
+            chk += jobs[..n_jobs]
+                .par_iter_mut()
+                .map(|job| {
+                    let Some((a0, a1, dx, dz, dt, dr)) = job.take() else {
+                        return 0.0;
+                    };
                     let mut xbuf = [0.0; GATHER_CHUNK * 32];
                     let mut u = [0.0; 32];
                     ctx.agents_block(a0..a1, dx, dz, dt, dr, &mut xbuf, &mut u)

@@ -20,7 +20,8 @@ use super::SparsityPattern;
 /// Dense column-major storage ([`Jacobian::zeros`]) or compressed sparse columns on a fixed
 /// [`SparsityPattern`] ([`Jacobian::sparse`]); the accessors are the same for both. Writing a
 /// non-zero outside a sparse Jacobian's pattern does not panic: the value is dropped and
-/// [`Jacobian::outside_pattern`] reports it (the solver turns that into an error).
+/// [`Jacobian::outside_pattern`] reports it (the Rosenbrock solvers then ignore that analytic
+/// Jacobian and difference on the pattern instead).
 #[derive(Clone, Debug, PartialEq)]
 pub struct Jacobian {
     storage: Storage,
@@ -252,7 +253,8 @@ pub trait LinearSolver {
     fn factor(&mut self, jac: &Jacobian, shift: f64) -> Result<(), SingularMatrix>;
 
     /// Overwrites `rhs` with the solution `x` of `(shift·I − J)·x = rhs`, using the last
-    /// successful [`factor`](Self::factor).
+    /// [`factor`](Self::factor), which must have succeeded: after a failed factorisation the
+    /// result is unspecified (the Rosenbrock solvers never solve then; they refactor).
     fn solve_in_place(&self, rhs: &mut [f64]);
 
     /// Whether this solver wants the Jacobian stored sparse when the system declares a
@@ -335,6 +337,20 @@ impl LinearSolver for DenseLu {
             self.n = n;
             self.lu = vec![0.0; n * n];
             self.piv = vec![0; n];
+            // Room for full triangles: later factorisations with more fill do
+            // not reallocate (a step allocates nothing).
+            let tri = n * n.saturating_sub(1) / 2;
+            for v in [&mut self.l_row, &mut self.u_row] {
+                v.clear();
+                v.reserve(tri);
+            }
+            for v in [&mut self.l_val, &mut self.u_val] {
+                v.clear();
+                v.reserve(tri);
+            }
+            self.l_ptr.reserve(n + 1);
+            self.u_ptr.reserve(n + 1);
+            self.u_diag.reserve(n);
         }
         match jac.as_dense() {
             Some(m) => {
@@ -503,6 +519,12 @@ impl SparseLu {
         jcp: &[usize],
         jri: &[usize],
     ) -> Result<(), SingularMatrix> {
+        // Forget the old structure first: if the symbolic factorisation below
+        // fails, the next `factor` rebuilds instead of pairing new values with
+        // a stale symbolic factorisation.
+        self.symbolic = None;
+        self.jac_col_ptr.clear();
+        self.jac_row_idx.clear();
         self.n = n;
         self.col_ptr.clear();
         self.row_idx.clear();

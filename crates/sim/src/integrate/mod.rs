@@ -1512,7 +1512,8 @@ fn fd_jacobian_coloured<S: OdeSystem + ?Sized>(
             let d = ypert[j] - y[j];
             let rows = pattern.column(j);
             match jac.sparse_column_mut(j) {
-                // Sparse storage built on this pattern: write the column's values in order.
+                // Sparse storage built on this pattern (the solver builds it from the same
+                // pattern): write the column's values in order.
                 Some(vals) if vals.len() == rows.len() => {
                     for (v, &i) in vals.iter_mut().zip(rows) {
                         *v = (fpert[i] - f0[i]) / d;

@@ -21,10 +21,14 @@ pub(crate) fn tmp_path(path: &Path) -> PathBuf {
 /// `fsync`s `tmp` and renames it to `path`, then `fsync`s the parent
 /// directory (best effort: some file systems refuse to sync directories).
 pub(crate) fn sync_and_rename(tmp: &Path, path: &Path) -> Result<(), RecordError> {
+    let cleanup = |e: RecordError| {
+        let _ = std::fs::remove_file(tmp);
+        e
+    };
     File::open(tmp)
         .and_then(|f| f.sync_all())
-        .map_err(|e| RecordError::io("sync", tmp, e))?;
-    std::fs::rename(tmp, path).map_err(|e| RecordError::io("rename into", path, e))?;
+        .map_err(|e| cleanup(RecordError::io("sync", tmp, e)))?;
+    std::fs::rename(tmp, path).map_err(|e| cleanup(RecordError::io("rename into", path, e)))?;
     sync_parent(path);
     Ok(())
 }
@@ -74,7 +78,10 @@ impl Write for TrickleSyncFile {
         let n = self.file.write(buf)?;
         self.unsynced += n as u64;
         if self.unsynced >= Self::CHUNK {
-            self.file.sync_data()?;
+            // Best effort: the bytes are written, so `Ok(n)` must be returned
+            // (an error here would make a caller write them again). A real
+            // problem with the file surfaces in the `sync_all` of the commit.
+            let _ = self.file.sync_data();
             self.unsynced = 0;
         }
         Ok(n)
@@ -142,15 +149,22 @@ impl AtomicFile {
     /// [`RecordError::Io`] naming the file.
     pub fn commit(mut self) -> Result<(), RecordError> {
         let out = self.out.take().expect("writer present until commit");
+        let tmp = self.tmp.clone();
+        // On any failure the temporary file is removed (the previous file at
+        // `path`, if any, stays untouched).
+        let cleanup = |e: RecordError| {
+            let _ = std::fs::remove_file(&tmp);
+            e
+        };
         let file = out
             .into_inner()
-            .map_err(|e| RecordError::io("write", &self.tmp, e.into_error()))?
+            .map_err(|e| cleanup(RecordError::io("write", &self.tmp, e.into_error())))?
             .into_inner();
         file.sync_all()
-            .map_err(|e| RecordError::io("sync", &self.tmp, e))?;
+            .map_err(|e| cleanup(RecordError::io("sync", &self.tmp, e)))?;
         drop(file);
         std::fs::rename(&self.tmp, &self.path)
-            .map_err(|e| RecordError::io("rename into", &self.path, e))?;
+            .map_err(|e| cleanup(RecordError::io("rename into", &self.path, e)))?;
         sync_parent(&self.path);
         Ok(())
     }

@@ -123,15 +123,29 @@ impl Writer {
     fn finish(&mut self) -> Result<(), RecordError> {
         // The MCAP and the CSV files are committed (fsync, rename) concurrently:
         // the waits for the disk overlap instead of adding up.
-        let (csv, mcap) = (&mut self.csv, &mut self.mcap);
-        std::thread::scope(|s| {
-            let h = s.spawn(|| mcap.finish());
-            let a = csv.finish();
-            let b = h
-                .join()
-                .unwrap_or(Err(RecordError::State("the MCAP commit panicked")));
-            a.and(b)
-        })
+        // The thread only borrows the cell, so if it cannot be started the MCAP
+        // recorder is still here and is committed after the CSV files.
+        let csv = &mut self.csv;
+        let mcap = std::sync::Mutex::new(&mut self.mcap);
+        let finish_mcap = || match mcap.lock() {
+            Ok(mut m) => m.finish(),
+            Err(_) => Err(RecordError::State("the MCAP commit panicked")),
+        };
+        std::thread::scope(
+            |s| match std::thread::Builder::new().spawn_scoped(s, finish_mcap) {
+                Ok(h) => {
+                    let a = csv.finish();
+                    let b = h
+                        .join()
+                        .unwrap_or(Err(RecordError::State("the MCAP commit panicked")));
+                    a.and(b)
+                }
+                Err(_) => {
+                    let a = csv.finish();
+                    a.and(finish_mcap())
+                }
+            },
+        )
     }
 }
 

@@ -129,11 +129,32 @@ impl Recorder for CsvRecorder {
         }
         self.state = State::Finished;
         // One file per channel, committed (fsync, rename) concurrently.
-        let files: Vec<_> = self.files.drain(..).collect();
+        // Each thread only borrows its file's cell: if a thread cannot be
+        // started, the file is still in the cell and is committed here.
+        let cells: Vec<std::sync::Mutex<Option<AtomicFile>>> = self
+            .files
+            .drain(..)
+            .map(|f| std::sync::Mutex::new(Some(f)))
+            .collect();
+        let commit = |cell: &std::sync::Mutex<Option<AtomicFile>>| match cell.lock() {
+            Ok(mut g) => g.take().map_or(Ok(()), AtomicFile::commit),
+            Err(_) => Err(RecordError::State("a CSV commit panicked")),
+        };
         std::thread::scope(|s| {
-            let handles: Vec<_> = files.into_iter().map(|f| s.spawn(|| f.commit())).collect();
+            let mut pending = Vec::with_capacity(cells.len());
             let mut first = Ok(());
-            for h in handles {
+            for cell in &cells {
+                match std::thread::Builder::new().spawn_scoped(s, move || commit(cell)) {
+                    Ok(h) => pending.push(h),
+                    Err(_) => {
+                        let res = commit(cell);
+                        if first.is_ok() {
+                            first = res;
+                        }
+                    }
+                }
+            }
+            for h in pending {
                 let res = h
                     .join()
                     .unwrap_or(Err(RecordError::State("a CSV commit panicked")));

@@ -234,10 +234,19 @@ impl Recorder for McapRecorder {
             return Err(RecordError::State("McapRecorder::finish before start"));
         };
         self.finished = true;
-        w.finish().map_err(|e| self.mcap_err(e))?;
-        let buf = w.into_inner();
-        buf.into_inner()
-            .map_err(|e| RecordError::io("write", &self.tmp, e.into_error()))?;
+        let written = w
+            .finish()
+            .map_err(|e| self.mcap_err(e))
+            .and_then(|_summary| {
+                w.into_inner()
+                    .into_inner()
+                    .map(drop)
+                    .map_err(|e| RecordError::io("write", &self.tmp, e.into_error()))
+            });
+        if let Err(e) = written {
+            let _ = std::fs::remove_file(&self.tmp);
+            return Err(e);
+        }
         sync_and_rename(&self.tmp, &self.path)
     }
 }

@@ -634,6 +634,20 @@ fn atomic_writes() {
         assert!(back.chunks(chunk.len()).all(|c| c == chunk.as_slice()));
         assert!(back.len() as u64 > 3 * crate::record::TrickleSyncFile::CHUNK);
     }
+
+    // A commit that cannot rename (the final name is a non-empty directory)
+    // reports the error and leaves no temporary file behind.
+    {
+        use std::io::Write;
+        let blocked = dir.path().join("blocked.csv");
+        std::fs::create_dir_all(blocked.join("inside")).unwrap();
+        let mut f = AtomicFile::create(&blocked).unwrap();
+        f.write_all(b"t,x\n0,1\n").unwrap();
+        let err = f.commit().unwrap_err();
+        assert!(err.to_string().contains("blocked.csv"), "{err}");
+        assert!(!dir.path().join("blocked.csv.tmp").exists());
+        assert!(blocked.join("inside").is_dir());
+    }
 }
 
 #[test]
