@@ -271,7 +271,8 @@ pub trait LinearSolver {
 /// factorisation the non-zeros of L and U are gathered column by column, so a solve costs
 /// `2·nnz(L + U)` flops instead of `2n²` (the closed loop's iteration matrix keeps ≈ 22 % of
 /// its entries through elimination: 423–460 of 44² on the paper's loop). Zeros are skipped
-/// exactly: for finite data the solution is bitwise the same as the dense triangular solves.
+/// exactly: for finite data the solution is bitwise the same as the dense triangular solves
+/// (up to the sign of a zero: the dense path could turn −0 into +0 by subtracting 0·b).
 #[derive(Clone, Debug, Default)]
 pub struct DenseLu {
     n: usize,
