@@ -1,6 +1,7 @@
 //! No allocation per closed-loop RHS evaluation: a counting global allocator
 //! (`stats_alloc`) around many `rhs` calls of the paper's loop, both
-//! protocols, at times before and after the attack onset. Runs without
+//! protocols, at times before and after the attack onset, and of a generated
+//! 5000-follower loop on rayon's parallel path. Runs without
 //! libtest's harness (`harness = false`), so no harness thread allocates
 //! while the counting region is open.
 
@@ -36,5 +37,40 @@ fn main() {
             "{protocol:?}: rhs allocated: {stats:?}"
         );
     }
-    println!("no_alloc_rhs: 1 passed, 0 failed");
+    // The parallel path (N ≥ 4096 followers, rayon): after warm-up calls
+    // (rayon starts its threads on first use), no allocation either.
+    let big = paboc_sim::generate::generated_scenario(5000, 3, "generated.toml").unwrap();
+    let mut model = ClosedLoop::from_scenario(&big, Protocol::Proposed).unwrap();
+    model.set_parallel(true);
+    let y = model.initial_state().to_vec();
+    let mut dy = vec![0.0; y.len()];
+    for k in 0..5 {
+        model.rhs(12.0 + f64::from(k), &y, &mut dy).unwrap();
+    }
+    // Called from inside a rayon worker (as `run` does for large loops): the
+    // jobs go to the worker's own deque. From outside the pool rayon's global
+    // injector allocates a 1.5 KB block per 63 injected jobs (≈ one per 21
+    // RHS): rayon's, not ours.
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(2)
+        .build()
+        .unwrap();
+    let stats = pool.install(|| {
+        for k in 0..5 {
+            model.rhs(12.0 + f64::from(k), &y, &mut dy).unwrap();
+        }
+        let region = Region::new(GLOBAL);
+        for k in 0..2000 {
+            let t = 9.0 + f64::from(k) * 1e-3;
+            model.rhs(black_box(t), black_box(&y), &mut dy).unwrap();
+            black_box(&dy);
+        }
+        region.change()
+    });
+    assert_eq!(
+        stats.allocations + stats.reallocations,
+        0,
+        "parallel rhs (N = 5000) allocated: {stats:?}"
+    );
+    println!("no_alloc_rhs: 2 passed, 0 failed");
 }
