@@ -535,8 +535,10 @@ fn print_report(s: &Scenario, r: &AssumptionReport) {
             item.detail
         );
     }
-    outln!("  Lemma 2, per leader (Φ̄_r = L̄/M + Ḡ_r):");
-    for l in &r.m_matrix.leaders {
+    if r.m_matrix.is_some() {
+        outln!("  Lemma 2, per leader (Φ̄_r = L̄/M + Ḡ_r):");
+    }
+    for l in r.m_matrix.iter().flat_map(|m| &m.leaders) {
         let unreachable: Vec<usize> = l.unreachable_from_leader.iter().map(|i| i + 1).collect();
         outln!(
             "    leader {}: Φ̄ {} {}",

@@ -46,7 +46,7 @@ pub struct AssumptionReport {
     /// Assumption 1: followers with no path from a leader (1-based).
     pub unreachable: Vec<usize>,
     /// The corrected Lemma 2's checks.
-    pub m_matrix: MMatrixReport,
+    pub m_matrix: Option<MMatrixReport>,
     /// Lemma 4: W (N × M), rows as arrays, when ΣΦʳ is nonsingular.
     pub containment_weights: Option<Vec<Vec<f64>>>,
     /// Lemma 4: per follower, coefficients (a_r of y_r, b_r of −y_r).
@@ -63,7 +63,14 @@ impl AssumptionReport {
     }
 }
 
-/// Builds the graph part of the report.
+/// Followers up to which `paboc check` runs the dense analyses of Lemmas 2
+/// and 4 (eigenvalues, inverses: O(N²) memory, O(N³) time). Above it both
+/// are decided from Assumption 1 by theorem (see [`graph_report`]).
+pub const DENSE_CHECK_MAX: usize = 2000;
+
+/// Builds the graph part of the report. For more than [`DENSE_CHECK_MAX`]
+/// followers, Lemmas 2 and 4 (corrected) are decided by theorem from the
+/// reachability check, without dense matrices (their report fields are `None`).
 #[must_use]
 pub fn graph_report(scenario: &Scenario) -> AssumptionReport {
     let g = &scenario.graph;
@@ -111,42 +118,74 @@ pub fn graph_report(scenario: &Scenario) -> AssumptionReport {
             )
         },
     });
-    let m_matrix = g.m_matrix_report();
-    let fails = m_matrix.failures();
-    items.push(CheckItem {
-        name: "Lemma 2, corrected (ΣΦ̄ = L̄ + ΣḠ_r nonsingular M-matrix, (ΣΦ̄)⁻¹ ≥ 0)".into(),
-        agent: None,
-        holds: fails.is_empty(),
-        detail: if fails.is_empty() {
-            "holds".into()
+    let (m_matrix, weights_result) = if g.n_followers() <= DENSE_CHECK_MAX {
+        let m_matrix = g.m_matrix_report();
+        let fails = m_matrix.failures();
+        items.push(CheckItem {
+            name: "Lemma 2, corrected (ΣΦ̄ = L̄ + ΣḠ_r nonsingular M-matrix, (ΣΦ̄)⁻¹ ≥ 0)".into(),
+            agent: None,
+            holds: fails.is_empty(),
+            detail: if fails.is_empty() {
+                "holds".into()
+            } else {
+                fails.join("; ")
+            },
+        });
+        let weights_result = g.containment_weights();
+        match &weights_result {
+            Ok(cw) => items.push(CheckItem {
+                name: "Lemma 4, corrected (Σ_r |W_ir| ≤ 1: y* in the hull of ±y_r)".into(),
+                agent: None,
+                holds: cw.bound_holds(),
+                detail: format!(
+                    "max row sum Σ_r |W_ir| = {:.6}",
+                    cw.row_abs_sums().iter().copied().fold(0.0, f64::max)
+                ),
+            }),
+            Err(e) => items.push(CheckItem {
+                name: "Lemma 4, corrected (containment weights)".into(),
+                agent: None,
+                holds: false,
+                detail: format!("no containment equilibrium: {e}"),
+            }),
+        }
+        (Some(m_matrix), weights_result.ok())
+    } else {
+        // The dense analyses are O(N²) memory and O(N³) time: decided by
+        // theorem from the combinatorial check above instead.
+        let why = if reach.holds() {
+            "holds"
         } else {
-            fails.join("; ")
-        },
-    });
-    let weights_result = g.containment_weights();
-    match &weights_result {
-        Ok(cw) => items.push(CheckItem {
+            "fails (see Assumption 1)"
+        };
+        items.push(CheckItem {
+            name: "Lemma 2, corrected (ΣΦ̄ = L̄ + ΣḠ_r nonsingular M-matrix, (ΣΦ̄)⁻¹ ≥ 0)".into(),
+            agent: None,
+            holds: reach.holds(),
+            detail: format!(
+                "{why}, decided combinatorially for N > {DENSE_CHECK_MAX}: ΣΦ̄ is a Z-matrix \
+                 with non-negative row sums (Σ_r |g_ir|), a nonsingular M-matrix iff every \
+                 follower is reachable from a pinned follower, i.e. Assumption 1 (weakly \
+                 chained diagonal dominance); the per-leader dense analysis is skipped"
+            ),
+        });
+        items.push(CheckItem {
             name: "Lemma 4, corrected (Σ_r |W_ir| ≤ 1: y* in the hull of ±y_r)".into(),
             agent: None,
-            holds: cw.bound_holds(),
+            holds: reach.holds(),
             detail: format!(
-                "max row sum Σ_r |W_ir| = {:.6}",
-                cw.row_abs_sums().iter().copied().fold(0.0, f64::max)
+                "{why}, by theorem for N > {DENSE_CHECK_MAX}: |(ΣΦʳ)⁻¹| ≤ (ΣΦ̄)⁻¹ (Ostrowski) \
+                 once ΣΦ̄ is a nonsingular M-matrix; W itself is not computed (dense)"
             ),
-        }),
-        Err(e) => items.push(CheckItem {
-            name: "Lemma 4, corrected (containment weights)".into(),
-            agent: None,
-            holds: false,
-            detail: format!("no containment equilibrium: {e}"),
-        }),
-    }
+        });
+        (None, None)
+    };
     // The margin argument uses the signature similarity A ~ Ā: only on a
     // balanced graph.
     if let (Some(mask), StructuralBalance::Balanced(_)) = (&scenario.follower_mask, &balance) {
         items.push(follower_mask_margin(g, mask.phi, mask.sigma));
     }
-    let weights: Option<ContainmentWeights> = weights_result.ok();
+    let weights: Option<ContainmentWeights> = weights_result;
     let rows = |w: &DMatrix<f64>| {
         (0..w.nrows())
             .map(|i| w.row(i).iter().copied().collect())

@@ -92,3 +92,37 @@ fn mask_inside_the_margin_runs() {
     let r = run(&s, &designs, &cfg).unwrap();
     assert_eq!(r.summary.status, RunStatus::Completed);
 }
+
+/// Above `DENSE_CHECK_MAX` followers the check decides Lemmas 2 and 4
+/// (corrected) from Assumption 1 without dense matrices (a 10⁵-follower
+/// check used to abort allocating an 80 GB matrix); the result agrees with
+/// the dense analysis on the same kind of graph below the limit.
+#[test]
+fn large_scenarios_are_checked_without_dense_matrices() {
+    use paboc_sim::check::{DENSE_CHECK_MAX, assumption_report};
+    use paboc_sim::generate::generated_scenario;
+    let big = generated_scenario(DENSE_CHECK_MAX + 500, 4, "big.toml").unwrap();
+    let r = assumption_report(&big);
+    assert!(r.m_matrix.is_none() && r.containment_weights.is_none());
+    let lemma = |r: &paboc_sim::check::AssumptionReport, tag: &str| {
+        r.items
+            .iter()
+            .find(|i| i.name.starts_with(tag))
+            .map(|i| i.holds)
+            .unwrap()
+    };
+    assert!(
+        lemma(&r, "Lemma 2") && lemma(&r, "Lemma 4"),
+        "{:?}",
+        r.items
+    );
+    assert!(
+        r.holds(),
+        "{:?}",
+        r.items.iter().filter(|i| !i.holds).collect::<Vec<_>>()
+    );
+    let small = generated_scenario(300, 4, "small.toml").unwrap();
+    let d = assumption_report(&small);
+    assert!(d.m_matrix.is_some());
+    assert!(lemma(&d, "Lemma 2") && lemma(&d, "Lemma 4"));
+}
