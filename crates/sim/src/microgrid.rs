@@ -63,7 +63,7 @@ use serde::{Deserialize, Serialize};
 use toml::Spanned;
 
 use crate::SimError;
-use crate::integrate::{Method, OdeSystem, Options, RosenbrockScheme, Solver, Stats, Status};
+use crate::integrate::{Method, OdeSystem, Options, RosenbrockScheme, Solver, Stats};
 use crate::record::{ChannelSpec, CsvMcapRecorder, MemoryRecorder, Recorder, write_json_atomic};
 use crate::run::RunStatus;
 use crate::scenario::{ScenarioError, line_col};
@@ -541,20 +541,9 @@ pub struct MgWindow {
     pub max_sharing_error: f64,
 }
 
-/// The integrator's part of the summary.
-#[derive(Debug, Clone, PartialEq, Serialize)]
-pub struct MgIntegratorSummary {
-    /// Method name.
-    pub method: String,
-    /// Relative tolerance.
-    pub rtol: f64,
-    /// Absolute tolerance.
-    pub atol: f64,
-    /// Work counters summed over the segments.
-    pub stats: Stats,
-    /// Segments (the attack onset is a breakpoint).
-    pub segments: usize,
-}
+/// The integrator's part of a microgrid summary: the same record as a
+/// closed-loop run's (`summary.json` has the same `integrator` object).
+pub type MgIntegratorSummary = crate::run::IntegratorSummary;
 
 /// `summary.json` of a microgrid run.
 #[derive(Debug, Clone, PartialEq, Serialize)]
@@ -809,26 +798,12 @@ pub fn run_microgrid(scn: &MicrogridScenario, cfg: &MgRunConfig) -> Result<MgRes
             last_t = t;
             ControlFlow::Continue(())
         })?;
-        add_stats(&mut stats, &outcome.stats);
+        stats += outcome.stats;
         steps_left = steps_left.saturating_sub(outcome.stats.steps);
         if let Some(e) = failure.take() {
             return Err(e);
         }
-        status = match outcome.status {
-            Status::Completed => RunStatus::Completed,
-            Status::Interrupted => RunStatus::Interrupted,
-            Status::NonFinite => RunStatus::NonFinite {
-                message: format!("non-finite state at t = {}", outcome.t),
-            },
-            Status::SingularMatrix => RunStatus::NonFinite {
-                message: format!("singular iteration matrix at t = {}", outcome.t),
-            },
-            Status::RhsFailed(e) => RunStatus::NonFinite {
-                message: format!("at t = {}: {e}", outcome.t),
-            },
-            Status::StepSizeUnderflow { h } => RunStatus::StepSizeUnderflow { h },
-            Status::MaxStepsExceeded => RunStatus::MaxSteps,
-        };
+        status = RunStatus::from_integrator(outcome.status, outcome.t);
         if status != RunStatus::Completed {
             break;
         }
@@ -878,17 +853,6 @@ pub fn run_microgrid(scn: &MicrogridScenario, cfg: &MgRunConfig) -> Result<MgRes
         write_json_atomic(dir.join("summary.json"), &v)?;
     }
     Ok(MgResult { summary, memory })
-}
-
-fn add_stats(acc: &mut Stats, s: &Stats) {
-    acc.steps += s.steps;
-    acc.accepted += s.accepted;
-    acc.rejected += s.rejected;
-    acc.rhs_evals += s.rhs_evals;
-    acc.jacobian_rhs_evals += s.jacobian_rhs_evals;
-    acc.jacobian_evals += s.jacobian_evals;
-    acc.lu_factorizations += s.lu_factorizations;
-    acc.linear_solves += s.linear_solves;
 }
 
 /// Writes the bus-voltage and current figures of one or more runs into

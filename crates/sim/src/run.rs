@@ -102,6 +102,27 @@ pub enum RunStatus {
 }
 
 impl RunStatus {
+    /// The run status for an integrator outcome ending at `t` (the drivers'
+    /// shared mapping; a driver's own stop reasons, such as the blow-up
+    /// bound, come through [`Status::Interrupted`] and are its to supply).
+    pub fn from_integrator<E: std::fmt::Display>(status: Status<E>, t: f64) -> RunStatus {
+        match status {
+            Status::Completed => RunStatus::Completed,
+            Status::Interrupted => RunStatus::Interrupted,
+            Status::NonFinite => RunStatus::NonFinite {
+                message: format!("non-finite state at t = {t}"),
+            },
+            Status::SingularMatrix => RunStatus::NonFinite {
+                message: format!("singular iteration matrix at t = {t}"),
+            },
+            Status::RhsFailed(e) => RunStatus::NonFinite {
+                message: format!("at t = {t}: {e}"),
+            },
+            Status::StepSizeUnderflow { h } => RunStatus::StepSizeUnderflow { h },
+            Status::MaxStepsExceeded => RunStatus::MaxSteps,
+        }
+    }
+
     /// A one-line human description.
     #[must_use]
     pub fn describe(&self) -> String {
@@ -568,7 +589,7 @@ pub fn run(
             }
             ControlFlow::Continue(())
         })?;
-        add_stats(&mut stats, &outcome.stats);
+        stats += outcome.stats;
         steps_left = steps_left.saturating_sub(outcome.stats.steps);
         if let Some(e) = failure.take() {
             for d in &mut disk {
@@ -576,28 +597,10 @@ pub fn run(
             }
             return Err(e);
         }
-        match outcome.status {
-            Status::Completed => {}
-            Status::Interrupted => {
-                status = stop_reason.unwrap_or(RunStatus::Interrupted);
-            }
-            Status::NonFinite => {
-                status = RunStatus::NonFinite {
-                    message: format!("non-finite state at t = {}", outcome.t),
-                }
-            }
-            Status::SingularMatrix => {
-                status = RunStatus::NonFinite {
-                    message: format!("singular iteration matrix at t = {}", outcome.t),
-                }
-            }
-            Status::RhsFailed(e) => {
-                status = RunStatus::NonFinite {
-                    message: format!("at t = {}: {e}", outcome.t),
-                }
-            }
-            Status::StepSizeUnderflow { h } => status = RunStatus::StepSizeUnderflow { h },
-            Status::MaxStepsExceeded => status = RunStatus::MaxSteps,
+        match RunStatus::from_integrator(outcome.status, outcome.t) {
+            RunStatus::Completed => {}
+            RunStatus::Interrupted => status = stop_reason.unwrap_or(RunStatus::Interrupted),
+            other => status = other,
         }
         if status != RunStatus::Completed {
             break;
@@ -682,15 +685,4 @@ pub fn write_summary(dir: &Path, summary: &Summary) -> Result<(), SimError> {
     })?;
     write_json_atomic(dir.join("summary.json"), &v)?;
     Ok(())
-}
-
-fn add_stats(acc: &mut Stats, s: &Stats) {
-    acc.steps += s.steps;
-    acc.accepted += s.accepted;
-    acc.rejected += s.rejected;
-    acc.rhs_evals += s.rhs_evals;
-    acc.jacobian_rhs_evals += s.jacobian_rhs_evals;
-    acc.jacobian_evals += s.jacobian_evals;
-    acc.lu_factorizations += s.lu_factorizations;
-    acc.linear_solves += s.linear_solves;
 }

@@ -425,6 +425,20 @@ pub struct Stats {
     pub linear_solves: u64,
 }
 
+impl std::ops::AddAssign for Stats {
+    /// Sums the counters (the drivers add up their integration segments).
+    fn add_assign(&mut self, s: Stats) {
+        self.steps += s.steps;
+        self.accepted += s.accepted;
+        self.rejected += s.rejected;
+        self.rhs_evals += s.rhs_evals;
+        self.jacobian_rhs_evals += s.jacobian_rhs_evals;
+        self.jacobian_evals += s.jacobian_evals;
+        self.lu_factorizations += s.lu_factorizations;
+        self.linear_solves += s.linear_solves;
+    }
+}
+
 /// Why a run ended.
 #[non_exhaustive]
 #[derive(Clone, Debug, PartialEq)]
