@@ -26,7 +26,6 @@ use crate::integrate::SparsityPattern;
 
 /// The Jacobian pattern of the closed loop laid out by `lay` on `graph`.
 pub(super) fn jacobian_pattern(lay: &Layout, graph: &SignedDigraph) -> SparsityPattern {
-    let l = lay.l;
     let mut entries: Vec<(usize, usize)> = Vec::new();
     let mut block = |rows: std::ops::Range<usize>, cols: std::ops::Range<usize>| {
         for r in rows {
@@ -62,7 +61,6 @@ pub(super) fn jacobian_pattern(lay: &Layout, graph: &SignedDigraph) -> SparsityP
     for r in 0..lay.n_leaders {
         block(lay.leader_range(r), lay.leader_range(r));
     }
-    debug_assert!(l > 0 || lay.n_leaders == 0);
     SparsityPattern::from_entries(lay.dim, entries)
         .expect("every index comes from the layout, so lies inside dim × dim")
 }

@@ -259,8 +259,7 @@ pub trait LinearSolver {
 
     /// Whether this solver wants the Jacobian stored sparse when the system declares a
     /// [`SparsityPattern`] (the solver then allocates `nnz` values instead of `n²`).
-    fn prefers_sparse(&self, dim: usize) -> bool {
-        let _ = dim;
+    fn prefers_sparse(&self) -> bool {
         false
     }
 }
@@ -644,7 +643,7 @@ impl LinearSolver for SparseLu {
         lu.solve_in_place_with_conj(Conj::No, mat, Par::Seq, MemStack::new(&mut mem));
     }
 
-    fn prefers_sparse(&self, _dim: usize) -> bool {
+    fn prefers_sparse(&self) -> bool {
         true
     }
 }
@@ -688,10 +687,10 @@ impl LinearSolver for AutoLu {
         }
     }
 
-    fn prefers_sparse(&self, dim: usize) -> bool {
+    fn prefers_sparse(&self) -> bool {
         match self {
-            Self::Dense(l) => l.prefers_sparse(dim),
-            Self::Sparse(l) => l.prefers_sparse(dim),
+            Self::Dense(l) => l.prefers_sparse(),
+            Self::Sparse(l) => l.prefers_sparse(),
         }
     }
 }

@@ -612,7 +612,7 @@ impl<L: LinearSolver> Solver<L> {
             Method::Rosenbrock(_) => MAX_STAGES,
         };
         let is_ros = ros.is_some();
-        let sparse_jac = linear.prefers_sparse(dim);
+        let sparse_jac = linear.prefers_sparse();
         let v = |len: usize| vec![0.0; len];
         Ok(Self {
             method,
@@ -705,7 +705,7 @@ impl<L: LinearSolver> Solver<L> {
         // values instead of n²), dense otherwise.
         if self.ros.is_some() {
             match &self.pattern {
-                Some((p, _)) if self.lin.prefers_sparse(n) => {
+                Some((p, _)) if self.lin.prefers_sparse() => {
                     self.jac = Jacobian::sparse(p);
                 }
                 _ => {

@@ -1135,7 +1135,6 @@ fn rosenbrock_with_sparse_lu_matches_dense() {
     assert!(matches!(AutoLu::for_dim(46), AutoLu::Dense(_)));
     let opts = Options::builder().rtol(1e-8).atol(1e-10).build().unwrap();
     let y0: Vec<f64> = (0..n).map(|i| (i as f64 * 0.05).sin()).collect();
-    let mut results = Vec::new();
     for m in [ROS34, RODAS4] {
         let mut sparse = Solver::with_linear_solver(m, n, &opts, SparseLu::new()).unwrap();
         let mut dense = Solver::new(m, n, &opts).unwrap();
@@ -1157,7 +1156,5 @@ fn rosenbrock_with_sparse_lu_matches_dense() {
                 .map(|(x, y)| (x - y).abs())
                 .fold(0.0, f64::max);
         assert!(d < 1e-9, "{m:?}: {d}");
-        results.push(a);
     }
-    assert_eq!(results.len(), 2);
 }
