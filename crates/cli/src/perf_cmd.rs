@@ -431,18 +431,9 @@ pub fn sweep_merge(inputs: &[PathBuf], out: &Path) -> Result<usize> {
 /// # Errors
 /// A child process fails.
 pub fn scale_table(sizes: &[usize]) -> Result<()> {
-    use paboc_sim::scale::{LEGEND, Path, memory_header, toml_header, triad_bandwidth};
     let exe = std::env::current_exe().context("locating the paboc executable")?;
-    let threads = rayon::current_num_threads();
-    let bw1 = triad_bandwidth(1)?;
-    let bwp = triad_bandwidth(threads)?;
-    let bw = bw1.max(bwp);
-    println!("\nscaling (generated scenarios, seed 1, proposed protocol, one RHS at a new t)");
-    println!(
-        "memory bandwidth (triad, 3 x 64 MiB, best of 5): {bw1:.2} GB/s on 1 thread, \
-         {bwp:.2} GB/s on {threads}; bound uses {bw:.2} GB/s"
-    );
-    let row = |path: Path, n: usize| -> Result<()> {
+    println!();
+    paboc_sim::scale::write_table(&mut std::io::stdout(), sizes, |path, n, bw| {
         let out = Command::new(&exe)
             .args(["bench", "--scale-child"])
             .arg(format!("{}:{n}:{bw}", path.as_str()))
@@ -455,21 +446,8 @@ pub fn scale_table(sizes: &[usize]) -> Result<()> {
                 String::from_utf8_lossy(&out.stderr).trim()
             );
         }
-        print!("{}", String::from_utf8_lossy(&out.stdout));
-        Ok(())
-    };
-    println!("\nin memory (generated_scenario + ClosedLoop::from_scenario):");
-    println!("{}", memory_header());
-    for &n in sizes {
-        row(Path::Memory, n)?;
-    }
-    println!("\nTOML path (generated text -> Scenario::from_toml_str -> from_scenario):");
-    println!("{}", toml_header());
-    for &n in sizes {
-        row(Path::Toml, n)?;
-    }
-    println!("\n{LEGEND}");
-    Ok(())
+        Ok(String::from_utf8_lossy(&out.stdout).into_owned())
+    })
 }
 
 /// One row of the scaling table, measured in this process (`mem:N:GBps` or

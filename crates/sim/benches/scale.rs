@@ -8,9 +8,7 @@
 
 use std::process::Command;
 
-use paboc_sim::scale::{
-    DEFAULT_SIZES, LEGEND, Path, child_row, memory_header, toml_header, triad_bandwidth,
-};
+use paboc_sim::scale::{DEFAULT_SIZES, Path, child_row};
 
 fn main() {
     if let Ok(spec) = std::env::var("PABOC_SCALE_CHILD") {
@@ -31,36 +29,22 @@ fn main() {
         .ok()
         .map(|s| s.split(',').filter_map(|v| v.trim().parse().ok()).collect())
         .unwrap_or_else(|| DEFAULT_SIZES.to_vec());
-    let threads = rayon::current_num_threads();
-    let bw1 = triad_bandwidth(1).expect("thread pool");
-    let bwp = triad_bandwidth(threads).expect("thread pool");
-    let bw = bw1.max(bwp);
-    println!("threads: {threads} (rayon)");
-    println!(
-        "memory bandwidth (triad, 3 x 64 MiB, best of 5): {bw1:.2} GB/s on 1 thread, \
-         {bwp:.2} GB/s on {threads}; bound uses {bw:.2} GB/s"
+    let exe = std::env::current_exe().expect("own path");
+    let written = paboc_sim::scale::write_table::<Box<dyn std::error::Error>>(
+        &mut std::io::stdout(),
+        &ns,
+        |path, n, bw| {
+            let out = Command::new(&exe)
+                .env("PABOC_SCALE_CHILD", format!("{}:{n}:{bw}", path.as_str()))
+                .output()?;
+            if !out.status.success() {
+                return Err(String::from_utf8_lossy(&out.stderr).into_owned().into());
+            }
+            Ok(String::from_utf8_lossy(&out.stdout).into_owned())
+        },
     );
-    let run = |path: Path, n: usize| {
-        let out = Command::new(std::env::current_exe().expect("own path"))
-            .env("PABOC_SCALE_CHILD", format!("{}:{n}:{bw}", path.as_str()))
-            .output()
-            .expect("child process");
-        print!("{}", String::from_utf8_lossy(&out.stdout));
-        if !out.status.success() {
-            eprint!("{}", String::from_utf8_lossy(&out.stderr));
-        }
-    };
-    println!(
-        "\nIn memory (generated_scenario + ClosedLoop::from_scenario), RHS at a new t, proposed:"
-    );
-    println!("{}", memory_header());
-    for &n in &ns {
-        run(Path::Memory, n);
+    if let Err(e) = written {
+        eprintln!("scale bench: {e}");
+        std::process::exit(1);
     }
-    println!("\nTOML path (generate_scenario text -> Scenario::from_toml_str -> from_scenario):");
-    println!("{}", toml_header());
-    for &n in &ns {
-        run(Path::Toml, n);
-    }
-    println!("\n{LEGEND}");
 }

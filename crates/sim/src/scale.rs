@@ -206,6 +206,56 @@ processes held the core; B/f: bytes per follower; scn and CL: VmRSS growth while
 scenario and the closed loop; peak: VmHWM of that child process, whole process; ratio: the \
 faster of the two RHS timings over the bound)";
 
+/// Writes the whole table to `out`: the triad bandwidths (measured here),
+/// then the in-memory rows and the TOML rows for every N in `sizes`, each
+/// line produced by `row(path, n, bandwidth_gbs)` — which should run
+/// [`child_row`] in a fresh child process (so that each peak RSS is its
+/// own) and return its line — and the legend. Shared by `paboc bench
+/// --scale` and `cargo bench --bench scale`.
+///
+/// # Errors
+/// The thread pool of the triad, `row`'s errors, writing to `out`.
+pub fn write_table<E>(
+    out: &mut impl std::io::Write,
+    sizes: &[usize],
+    mut row: impl FnMut(Path, usize, f64) -> Result<String, E>,
+) -> Result<(), E>
+where
+    E: From<SimError> + From<std::io::Error>,
+{
+    let threads = rayon::current_num_threads();
+    let bw1 = triad_bandwidth(1)?;
+    let bwp = triad_bandwidth(threads)?;
+    let bw = bw1.max(bwp);
+    writeln!(
+        out,
+        "scaling (generated scenarios, seed 1, proposed protocol, one RHS at a new t; \
+         {threads} rayon threads)\nmemory bandwidth (triad, 3 x 64 MiB, best of 5): \
+         {bw1:.2} GB/s on 1 thread, {bwp:.2} GB/s on {threads}; bound uses {bw:.2} GB/s"
+    )?;
+    for (path, title, header) in [
+        (
+            Path::Memory,
+            "in memory (generated_scenario + ClosedLoop::from_scenario):",
+            memory_header(),
+        ),
+        (
+            Path::Toml,
+            "TOML path (generated text -> Scenario::from_toml_str -> from_scenario):",
+            toml_header(),
+        ),
+    ] {
+        writeln!(out, "\n{title}\n{header}")?;
+        for &n in sizes {
+            let line = row(path, n, bw)?;
+            writeln!(out, "{}", line.trim_end())?;
+            out.flush()?;
+        }
+    }
+    writeln!(out, "\n{LEGEND}")?;
+    Ok(())
+}
+
 /// One table row, measured in the calling process (call it in a fresh child
 /// process: the memory columns are the process's own). `bandwidth_gbs` is
 /// the bound's bandwidth in GB/s (from the parent's [`triad_bandwidth`]).
