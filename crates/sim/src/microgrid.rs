@@ -412,21 +412,32 @@ impl SecondaryLoop {
     /// β(t) of the compensator.
     #[must_use]
     pub fn beta(&self, t: f64) -> f64 {
-        let b = (-self.s.beta_c * t * t).exp();
-        if self.s.literal {
-            b
-        } else {
-            b.max(self.s.beta_floor)
-        }
+        self.s.beta(t)
     }
 
     /// The sharing term s_i = Σ_j a_ij (R_vir,j I_j − R_vir,i I_i).
     fn sharing(&self, y: &[f64], i: usize) -> f64 {
-        let ri = self.r_vir[i] * y[STATES_PER_DG * i];
-        self.nbrs[i]
-            .iter()
-            .map(|&(j, a)| a * (self.r_vir[j] * y[STATES_PER_DG * j] - ri))
-            .sum()
+        sharing_term(&self.nbrs[i], |k| self.r_vir[k] * y[STATES_PER_DG * k], i)
+    }
+}
+
+/// s_i = Σ_j a_ij (r_j − r_i) over DG i's neighbours `nbrs` (pairs (j, a_ij)),
+/// with r_k = R_vir,k I_k given by `ri`.
+fn sharing_term(nbrs: &[(usize, f64)], ri: impl Fn(usize) -> f64, i: usize) -> f64 {
+    let r = ri(i);
+    nbrs.iter().map(|&(j, a)| a * (ri(j) - r)).sum()
+}
+
+impl SecondarySettings {
+    /// β(t) = max(exp(−c t²), floor), or exp(−c t²) for the literal law.
+    #[must_use]
+    pub fn beta(&self, t: f64) -> f64 {
+        let b = (-self.beta_c * t * t).exp();
+        if self.literal {
+            b
+        } else {
+            b.max(self.beta_floor)
+        }
     }
 }
 
@@ -722,8 +733,7 @@ pub fn run_microgrid(scn: &MicrogridScenario, cfg: &MgRunConfig) -> Result<MgRes
     let mut srow = vec![0.0; 4 * n];
     let (bt, br) = (sys.block(3).start, sys.block(4).start);
     let nbrs = sys.nbrs.clone();
-    let literal = scn.secondary.literal;
-    let (beta_c, beta_floor) = (scn.secondary.beta_c, scn.secondary.beta_floor);
+    let secondary = &scn.secondary;
     let proposed = cfg.controller == MgController::Proposed;
     let mut ri = vec![0.0; n];
     let mut stats = Stats::default();
@@ -765,12 +775,9 @@ pub fn run_microgrid(scn: &MicrogridScenario, cfg: &MgRunConfig) -> Result<MgRes
             mrow[n + 1] = sharing_error(&ri);
             // Secondary-layer internals: ϑ_i, ρ̂_i, the compensator's local
             // error w_i and its output γ̂_i (0 for the conventional layer).
-            let beta = {
-                let b = (-beta_c * t * t).exp();
-                if literal { b } else { b.max(beta_floor) }
-            };
+            let beta = secondary.beta(t);
             for i in 0..n {
-                let s_i: f64 = nbrs[i].iter().map(|&(j, a)| a * (ri[j] - ri[i])).sum();
+                let s_i = sharing_term(&nbrs[i], |k| ri[k], i);
                 let w = (row[i] - v_ref) - s_i;
                 srow[i] = ys[bt + i];
                 srow[n + i] = ys[br + i];
