@@ -43,6 +43,24 @@ pub struct ScenarioError {
     pub message: String,
 }
 
+/// Reads a scenario file: `(text, file name for messages)`, or a
+/// [`ScenarioError`] with line 0 naming the file (shared by every scenario kind).
+pub(crate) fn read_scenario_file(
+    path: &std::path::Path,
+) -> Result<(String, String), ScenarioError> {
+    let file = path.display().to_string();
+    match std::fs::read_to_string(path) {
+        Ok(src) => Ok((src, file)),
+        Err(e) => Err(ScenarioError {
+            file,
+            line: 0,
+            column: 0,
+            field: String::new(),
+            message: format!("cannot read: {e}"),
+        }),
+    }
+}
+
 /// Maps a byte offset of `src` to a 1-based (line, column), columns in characters.
 pub(crate) fn line_col(src: &str, offset: usize) -> (usize, usize) {
     let mut offset = offset.min(src.len());

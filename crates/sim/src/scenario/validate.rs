@@ -336,14 +336,7 @@ impl Scenario {
     /// # Errors
     /// A [`ScenarioError`] (I/O errors have line 0).
     pub fn from_file(path: &std::path::Path) -> Result<Scenario, ScenarioError> {
-        let file = path.display().to_string();
-        let src = std::fs::read_to_string(path).map_err(|e| ScenarioError {
-            file: file.clone(),
-            line: 0,
-            column: 0,
-            field: String::new(),
-            message: format!("cannot read: {e}"),
-        })?;
+        let (src, file) = crate::scenario::read_scenario_file(path)?;
         Scenario::from_toml_str(&src, &file)
     }
 
