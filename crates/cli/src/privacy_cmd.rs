@@ -177,6 +177,7 @@ pub fn envelope_cmd(
     let wall = start.elapsed().as_secs_f64();
     std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
     atomic_write(out.join("envelope.csv"), csv_table(&rows).as_bytes())?;
+    paboc_sim::figures::envelope_figure(&rows, &cfg, out)?;
     let table = markdown_table(&rows, &cfg);
     println!(
         "attack envelope on scenario {} (proposed protocol, {wall:.1} s wall):",

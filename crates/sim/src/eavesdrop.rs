@@ -43,7 +43,6 @@ use paboc_regulator::FollowerDesign;
 use serde::Serialize;
 
 use crate::SimError;
-use crate::record::figure::{LineChart, YScale, line_chart};
 use crate::record::{ChannelData, atomic_write, write_json_atomic};
 use crate::run::{RunConfig, RunStatus, run};
 use crate::scenario::{Protocol, Scenario};
@@ -646,17 +645,7 @@ impl EavesdropReport {
         atomic_write(dir.join("eavesdrop.csv"), csv.as_bytes())?;
         let json = serde_json::to_value(self).map_err(|e| study(e.to_string()))?;
         write_json_atomic(dir.join("eavesdrop.json"), &json)?;
-        let (t, lead, fol) = &self.series;
-        // Skip t = 0 rows where nothing decays yet is fine; log axis drops zeros.
-        let chart = LineChart::new(
-            "Eavesdropper: relative reconstruction error of the simple estimates",
-            "observation window T (s)",
-            "relative error",
-        )
-        .y_scale(YScale::Log)
-        .series("worst leader, e^{-ST} h(T) vs x_r(0)", t, lead)
-        .series("worst follower, sent value vs zeta_j(T)", t, fol);
-        line_chart(&dir.join("eavesdrop_error"), &chart)?;
+        crate::figures::eavesdrop_figure(self, dir)?;
         Ok(())
     }
 }

@@ -862,61 +862,7 @@ pub fn run_microgrid(scn: &MicrogridScenario, cfg: &MgRunConfig) -> Result<MgRes
     Ok(MgResult { summary, memory })
 }
 
-/// Writes the bus-voltage and current figures of one or more runs into
-/// `dir` (`microgrid_voltages.{svg,png}`, `microgrid_currents.{svg,png}`),
-/// one panel-series per DG and controller. Returns the stems written.
-///
-/// # Errors
-/// [`SimError::Record`] from the figure backend.
-pub fn write_figures(
-    dir: &Path,
-    runs: &[(&str, &MgResult)],
-    onset: Option<f64>,
-) -> Result<Vec<PathBuf>, SimError> {
-    use crate::record::figure::{LineChart, VLine, line_chart};
-    let mut out = Vec::new();
-    for (stem, prefix, ylabel, title) in [
-        (
-            "microgrid_voltages",
-            "v_",
-            "bus voltage V_i (V)",
-            "Bus voltages",
-        ),
-        (
-            "microgrid_currents",
-            "i_",
-            "inductor current I_i (A)",
-            "Inductor currents",
-        ),
-    ] {
-        let mut chart = LineChart::new(title, "t (s)", ylabel);
-        for (name, res) in runs {
-            let Some(ch) = res.memory.channel("microgrid") else {
-                continue;
-            };
-            for col in ch.spec.columns.iter().filter(|c| c.starts_with(prefix)) {
-                if let Some(y) = ch.column(col) {
-                    let label = format!("{name} {}", col.replace('_', ""));
-                    chart.series.push(crate::record::figure::Series::new(
-                        label,
-                        ch.t.as_slice(),
-                        y,
-                    ));
-                }
-            }
-        }
-        if prefix == "v_" {
-            chart.y_clamp = Some((20.0, 60.0));
-        }
-        if let Some(o) = onset {
-            chart.markers.push(VLine::new(o, "attack onset"));
-        }
-        let path = dir.join(stem);
-        line_chart(&path, &chart)?;
-        out.push(path);
-    }
-    Ok(out)
-}
+pub use crate::figures::microgrid::write_figures;
 
 // ---------------------------------------------------------------------------
 // Scenario file.

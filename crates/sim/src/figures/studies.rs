@@ -1,0 +1,211 @@
+//! The study figures: the eavesdropper's reconstruction error against the
+//! observation window, and the attack envelope.
+
+use std::path::{Path, PathBuf};
+
+use crate::SimError;
+use crate::eavesdrop::EavesdropReport;
+use crate::envelope::{EnvelopeConfig, EnvelopeRow};
+use crate::figures::plain_math;
+use crate::record::figure::{
+    Dot, DotChart, DotRow, INK, LEADER, LegendEntry, LineChart, MarkerShape, NEGATIVE, POSITIVE,
+    Stroke, YScale, colour, dot_chart, line_chart,
+};
+use crate::run::RunStatus;
+
+/// Windows shorter than this are not drawn in the eavesdropper figure:
+/// ζ_j(T) starts at 0, so the relative error of the sent value is
+/// unbounded as T → 0 (10¹² at the first samples, from the 10⁻¹² floor of
+/// the denominator), which would flatten every other curve.
+pub const EAVESDROP_MIN_WINDOW: f64 = 0.25;
+
+/// Writes `eavesdrop_error.{svg,png}` into `dir`: the worst relative
+/// reconstruction error over the leaders and the followers against the
+/// observation window T, log scale, for the simple estimates (continuous,
+/// every recorded T) and the least-squares fit (at the study's windows).
+/// Returns the stem.
+///
+/// # Errors
+/// A figure that cannot be written.
+pub fn eavesdrop_figure(report: &EavesdropReport, dir: &Path) -> Result<PathBuf, SimError> {
+    let (t, lead, fol) = &report.series;
+    // Worst over the leaders of the fit's error, per window.
+    let mut windows: Vec<f64> = report.leaders.iter().map(|r| r.t_window).collect();
+    windows.sort_by(f64::total_cmp);
+    windows.dedup();
+    let worst = |f: &dyn Fn(&crate::eavesdrop::LeaderRow) -> f64| -> Vec<f64> {
+        windows
+            .iter()
+            .map(|&w| {
+                report
+                    .leaders
+                    .iter()
+                    .filter(|r| r.t_window == w)
+                    .map(f)
+                    .fold(f64::NEG_INFINITY, f64::max)
+            })
+            .collect()
+    };
+    let lsq = worst(&|r| r.lsq_error);
+    let t_max = t
+        .last()
+        .copied()
+        .unwrap_or(1.0)
+        .max(EAVESDROP_MIN_WINDOW * 2.0);
+    let cut_peak = t
+        .iter()
+        .zip(fol)
+        .filter(|(t, _)| **t < EAVESDROP_MIN_WINDOW)
+        .map(|(_, v)| *v)
+        .filter(|v| v.is_finite())
+        .fold(0.0, f64::max);
+    let chart = LineChart::new(
+        "Eavesdropper on the masked links (proposed protocol): reconstruction error",
+        "observation window T (s)",
+        "relative error of the estimate (worst agent)",
+    )
+    .y_scale(YScale::Log)
+    .x_window(EAVESDROP_MIN_WINDOW, t_max)
+    .styled(
+        "leaders' x_r(0): simple exp(−ST)·h_r(T)",
+        t,
+        lead,
+        Stroke::new(LEADER),
+    )
+    .with_points(
+        "leaders' x_r(0): least-squares fit",
+        &windows,
+        &lsq,
+        Stroke::new(colour(0)).dash(crate::record::figure::Dash::Dashed),
+        MarkerShape::Diamond,
+    )
+    .styled(
+        "followers' ζ_j(T): sent value h_j(T)",
+        t,
+        fol,
+        Stroke::new(colour(2)),
+    )
+    .note(format!(
+        "Windows T < {EAVESDROP_MIN_WINDOW} s are not drawn: ζ_j(0) = 0, so the follower's relative error is unbounded as T → 0 \
+         (up to {} there).\nThe fit is evaluated at the study's windows T = {} s.",
+        crate::record::figure::style::tick_label(cut_peak),
+        windows
+            .iter()
+            .map(|w| crate::record::figure::style::tick_label(*w))
+            .collect::<Vec<_>>()
+            .join(", ")
+    ));
+    let stem = dir.join("eavesdrop_error");
+    line_chart(&stem, &chart)?;
+    Ok(stem)
+}
+
+use plotters::style::RGBColor;
+
+const INCONCLUSIVE: RGBColor = RGBColor(150, 150, 150);
+
+fn verdict_colour(v: &str) -> RGBColor {
+    match v {
+        "holds" => POSITIVE,
+        "fails" => NEGATIVE,
+        _ => INCONCLUSIVE,
+    }
+}
+
+const SHAPES: [MarkerShape; 3] = [
+    MarkerShape::Circle,
+    MarkerShape::Diamond,
+    MarkerShape::Square,
+];
+
+/// Writes `envelope.{svg,png}` into `dir`: per case, the max distance to
+/// the hull after the onset transient of each integrator's run (marker
+/// shape = integrator, filled = the run completed, colour = the case's
+/// verdict), cases inside and outside Assumption 6 in two sections, the
+/// containment threshold as a vertical line. Returns the stem.
+///
+/// # Errors
+/// A figure that cannot be written.
+pub fn envelope_figure(
+    rows: &[EnvelopeRow],
+    cfg: &EnvelopeConfig,
+    dir: &Path,
+) -> Result<PathBuf, SimError> {
+    let mut out_rows = Vec::new();
+    for (inside, heading) in [
+        (true, "inside Assumption 6"),
+        (false, "outside Assumption 6"),
+    ] {
+        let sel: Vec<&EnvelopeRow> = rows
+            .iter()
+            .filter(|r| r.inside_assumption_6 == inside)
+            .collect();
+        if sel.is_empty() {
+            continue;
+        }
+        out_rows.push(DotRow {
+            label: heading.to_owned(),
+            dots: Vec::new(),
+            heading: true,
+        });
+        for r in sel {
+            out_rows.push(DotRow {
+                label: plain_math(&r.name),
+                dots: r
+                    .runs
+                    .iter()
+                    .enumerate()
+                    .map(|(k, run)| Dot {
+                        value: run.max_dist_after,
+                        shape: SHAPES[k % SHAPES.len()],
+                        colour: verdict_colour(&r.verdict),
+                        filled: run.status == RunStatus::Completed,
+                    })
+                    .collect(),
+                heading: false,
+            });
+        }
+    }
+    let mut legend = vec![LegendEntry::heading("integrator (shape)")];
+    if let Some(first) = rows.first() {
+        for (k, run) in first.runs.iter().enumerate() {
+            legend.push(LegendEntry::marker(
+                run.integrator.clone(),
+                SHAPES[k % SHAPES.len()],
+                INK,
+                true,
+            ));
+        }
+    }
+    legend.push(LegendEntry::marker(
+        "hollow: run stopped early",
+        MarkerShape::Circle,
+        INK,
+        false,
+    ));
+    legend.push(LegendEntry::heading("containment (colour)"));
+    for v in ["holds", "fails", "inconclusive"] {
+        if rows.iter().any(|r| r.verdict == v) {
+            legend.push(LegendEntry::patch(v, verdict_colour(v), verdict_colour(v)));
+        }
+    }
+    let spec = DotChart {
+        title: "Attack envelope of the proposed protocol: max distance to the hull after the onset"
+            .to_owned(),
+        x_label: format!(
+            "max over followers and t ∈ [{}, end] s of dist(y_i, Co{{±y_r}})",
+            cfg.window_start
+        ),
+        rows: out_rows,
+        threshold: Some((cfg.threshold, format!("threshold {}", cfg.threshold))),
+        legend,
+        note: format!(
+            "Attack on both layers from t = {} s. \"no value\": the run stopped before t = {} s.",
+            cfg.onset, cfg.window_start
+        ),
+        size: (1500, 820),
+    };
+    let stem = dir.join("envelope");
+    dot_chart(&stem, &spec)?;
+    Ok(stem)
+}

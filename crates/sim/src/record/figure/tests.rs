@@ -1,0 +1,3 @@
+//! Tests of the figure module.
+
+use super::*;
