@@ -209,3 +209,57 @@ pub fn envelope_figure(
     dot_chart(&stem, &spec)?;
     Ok(stem)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::design::design_all;
+    use crate::envelope::envelope;
+    use crate::scenario::Scenario;
+
+    /// The envelope figure from a real (shortened) study: two cases, one
+    /// inside and one outside Assumption 6, both integrators.
+    #[test]
+    fn envelope_figure_is_written_from_a_study() {
+        let s = Scenario::paper();
+        let designs = design_all(&s).expect("designs");
+        let mut cfg = EnvelopeConfig::standard(s.followers.len(), s.s.nrows());
+        cfg.cases = vec![cfg.cases[1].clone(), cfg.cases[10].clone()];
+        for c in &mut cfg.cases {
+            c.t_end = Some(13.0);
+        }
+        cfg.integrators = vec![None, Some(2e-3)];
+        let rows = envelope(&s, &designs, &cfg, &mut |_, _| {}).expect("envelope");
+        let dir = std::env::temp_dir().join(format!("paboc-env-fig-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).expect("dir");
+        let stem = envelope_figure(&rows, &cfg, &dir).expect("figure");
+        let svg = std::fs::read_to_string(stem.with_extension("svg")).expect("svg");
+        let png = std::fs::read(stem.with_extension("png")).expect("png");
+        assert_eq!(&png[..4], b"\x89PNG");
+        assert!(png.len() > 20_000 && svg.len() > 20_000);
+        for want in [
+            "inside Assumption 6",
+            "outside Assumption 6",
+            "k·exp(0.05t), all followers",
+            "threshold 1",
+            "rk4 h=0.002",
+            "integrator (shape)",
+            "containment (colour)",
+        ] {
+            assert!(
+                svg.contains(&format!("aria-label=\"{want}\"")),
+                "{want} missing"
+            );
+        }
+        assert!(!svg.contains("e^{"), "markup left in the figure");
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+
+    #[test]
+    fn markup_becomes_readable_text() {
+        assert_eq!(plain_math("k·e^{0.2t}, all"), "k·exp(0.2t), all");
+        assert_eq!(plain_math("±k·e^{0.05t²}"), "±k·exp(0.05t²)");
+        assert_eq!(plain_math("no markup"), "no markup");
+        assert_eq!(plain_math("x_re^{2}"), "x_re^{2}");
+    }
+}

@@ -165,7 +165,7 @@ pub(crate) fn draw<DB: DrawingBackend>(
         for (j, d) in row.dots.iter().enumerate() {
             // Markers of one row are spread vertically by a few pixels so
             // that equal values stay visible.
-            let dy = (j as i32 * 2 - (m - 1)) * 4;
+            let dy = (j as i32 * 2 - (m - 1)) * 8;
             match d.value.filter(|v| v.is_finite() && *v > 0.0) {
                 Some(v) => {
                     let (x, _) = px(v.log10().clamp(lo, hi), yc);
@@ -179,7 +179,7 @@ pub(crate) fn draw<DB: DrawingBackend>(
                     };
                     draw_marker(&pa, (10, y + dy), d.shape, 8, d.colour, d.filled)?;
                     let style = ctx
-                        .font(14.0)
+                        .font(13.0)
                         .color(&INK)
                         .pos(Pos::new(HPos::Left, VPos::Center));
                     pa.draw_text(text, &style, (22, y + dy)).map_err(to_msg)?;

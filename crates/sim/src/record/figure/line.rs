@@ -263,7 +263,7 @@ const BAND: RGBColor = RGBColor(225, 225, 225);
 /// The legend entry of the shaded linear band of a symmetric-log axis.
 fn band_entry(scale: YScale) -> LegendEntry {
     LegendEntry::patch(
-        format!("shaded: linear scale for |y| ≤ {}", scale.label(1.0)),
+        format!("linear for |y| ≤ {}", scale.label(1.0)),
         BAND,
         RGBColor(150, 150, 150),
     )
