@@ -23,6 +23,22 @@ fn level_text(v: Option<f64>, horizon: f64) -> String {
     )
 }
 
+/// Copies the figure `<out>/<name>.png` to `<doc dir>/figures/<name>.png`
+/// (so that a generated document embeds the figure of the same run) and
+/// returns its link relative to the document.
+fn copy_figure(out: &Path, doc: &Path, name: &str) -> anyhow::Result<String> {
+    let dir = doc
+        .parent()
+        .filter(|d| !d.as_os_str().is_empty())
+        .unwrap_or(Path::new("."))
+        .join("figures");
+    std::fs::create_dir_all(&dir).with_context(|| format!("creating {}", dir.display()))?;
+    let from = out.join(format!("{name}.png"));
+    let bytes = std::fs::read(&from).with_context(|| format!("reading {}", from.display()))?;
+    atomic_write(dir.join(format!("{name}.png")), &bytes)?;
+    Ok(format!("figures/{name}.png"))
+}
+
 /// `paboc eavesdrop`.
 pub fn eavesdrop_cmd(
     s: &Scenario,
@@ -51,14 +67,21 @@ pub fn eavesdrop_cmd(
     }
     println!("files written to {}", out.display());
     if let Some(doc) = doc {
-        let text = privacy_doc(s, scenario_path, &report, out);
+        let fig = copy_figure(out, doc, "eavesdrop_error")?;
+        let text = privacy_doc(s, scenario_path, &report, out, &fig);
         atomic_write(doc, text.as_bytes()).with_context(|| format!("writing {}", doc.display()))?;
         println!("document written to {}", doc.display());
     }
     Ok(())
 }
 
-fn privacy_doc(s: &Scenario, path: Option<&Path>, r: &EavesdropReport, out: &Path) -> String {
+fn privacy_doc(
+    s: &Scenario,
+    path: Option<&Path>,
+    r: &EavesdropReport,
+    out: &Path,
+    figure: &str,
+) -> String {
     let mut d = String::new();
     let arg = scenario_arg(path);
     let _ = writeln!(d, "# Privacy of the masks under an eavesdropper\n");
@@ -131,8 +154,17 @@ fn privacy_doc(s: &Scenario, path: Option<&Path>, r: &EavesdropReport, out: &Pat
     );
     let _ = writeln!(
         d,
+        "![eavesdropper's reconstruction error against the window]({figure})\n\n\
+         Worst relative error over the leaders and the followers against the observation \
+         window T, logarithmic: the simple estimates at every recorded T, the least-squares \
+         fit at the windows of the table. Windows below {} s are not drawn: ζ_j(0) = 0, so the \
+         follower's relative error is unbounded as T → 0.\n",
+        paboc_sim::figures::EAVESDROP_MIN_WINDOW
+    );
+    let _ = writeln!(
+        d,
         "Files: `{0}/eavesdrop.csv` (per agent and window), `{0}/eavesdrop.json`, \
-         figure `{0}/eavesdrop_error.svg` (worst simple-estimate errors against time).\n",
+         figure `{0}/eavesdrop_error.{{svg,png}}`.\n",
         out.display()
     );
     let _ = writeln!(d, "## What this means\n");
@@ -186,7 +218,8 @@ pub fn envelope_cmd(
     println!("{table}");
     println!("files written to {}", out.display());
     if let Some(doc) = doc {
-        let text = envelope_doc(s, scenario_path, &rows, &cfg, out, &table);
+        let fig = copy_figure(out, doc, "envelope")?;
+        let text = envelope_doc(s, scenario_path, &rows, &cfg, out, &table, &fig);
         atomic_write(doc, text.as_bytes()).with_context(|| format!("writing {}", doc.display()))?;
         println!("document written to {}", doc.display());
     }
@@ -200,6 +233,7 @@ fn envelope_doc(
     cfg: &EnvelopeConfig,
     out: &Path,
     table: &str,
+    figure: &str,
 ) -> String {
     let mut d = String::new();
     let arg = scenario_arg(path);
@@ -230,6 +264,13 @@ fn envelope_doc(
     );
     d.push_str(table);
     d.push('\n');
+    let _ = writeln!(
+        d,
+        "![attack envelope: max distance to the hull per case]({figure})\n\n\
+         Per case, the max distance over [{}, end] s of each integrator's run (marker shape), \
+         filled if the run completed, coloured by the verdict; the dashed line is the threshold.\n",
+        cfg.window_start
+    );
     let inside: Vec<&EnvelopeRow> = rows.iter().filter(|r| r.inside_assumption_6).collect();
     let outside: Vec<&EnvelopeRow> = rows.iter().filter(|r| !r.inside_assumption_6).collect();
     let list = |v: &[&EnvelopeRow], holds: &str| {
@@ -278,7 +319,7 @@ fn envelope_doc(
     );
     let _ = writeln!(
         d,
-        "Files: `{}/envelope.csv`. The run of every case is in memory only; rerun one with \
+        "Files: `{0}/envelope.csv`, figure `{0}/envelope.{{svg,png}}`. The run of every case is in memory only; rerun one with \
          `paboc run` on a scenario file holding its attacks to get its trajectories.",
         out.display()
     );

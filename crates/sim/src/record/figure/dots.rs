@@ -173,7 +173,7 @@ pub(crate) fn draw<DB: DrawingBackend>(
                 }
                 None => {
                     let text = match d.value {
-                        Some(v) if v == 0.0 => "0",
+                        Some(0.0) => "0",
                         Some(v) if v.is_infinite() => "∞",
                         _ => "no value",
                     };
