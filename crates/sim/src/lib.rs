@@ -72,6 +72,29 @@ pub enum SimError {
         /// The reason.
         source: paboc_regulator::RegulatorError,
     },
+    /// The pieces of a network do not fit together.
+    #[error("network: {0}")]
+    Network(#[from] closed_loop::NetworkError),
+    /// An evaluation failed at one follower.
+    #[error("follower {follower}: {source}")]
+    Follower {
+        /// The follower's label (1-based).
+        follower: usize,
+        /// The reason.
+        source: Box<SimError>,
+    },
+    /// A derivative came out non-finite.
+    #[error("{what} has non-finite entry {value} at index {index} (0-based) at t = {t}")]
+    NonFiniteDerivative {
+        /// Which derivative.
+        what: &'static str,
+        /// Index.
+        index: usize,
+        /// The value.
+        value: f64,
+        /// The time.
+        t: f64,
+    },
     /// Plant or attack construction.
     #[error("plant: {0}")]
     Plant(#[from] paboc_plant::PlantError),

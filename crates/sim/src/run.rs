@@ -367,11 +367,8 @@ impl Meter {
         let lay = self.model.layout().clone();
         let (n, m, z) = (self.n, self.m, self.z);
         for i in 0..n {
-            let c = self.model.output_matrix(i);
-            let x = &y[lay.x_range(i)];
-            for a in 0..z {
-                self.y_followers[i * z + a] = (0..x.len()).map(|b| c[(a, b)] * x[b]).sum();
-            }
+            self.model
+                .output(i, y, &mut self.y_followers[i * z..(i + 1) * z]);
         }
         let r_mat = self.model.exosystem().r();
         for r in 0..m {
@@ -488,10 +485,12 @@ pub fn run(
     }
 
     // Segments between attack switching times.
-    let mut cuts: Vec<f64> = ClosedLoop::attack_switch_times(scenario)
-        .into_iter()
-        .filter(|&s| s > t0 && s < t_end)
-        .collect();
+    let mut cuts: Vec<f64> = Vec::new();
+    let mut at = t0;
+    while let Some(b) = model.next_breakpoint(at).filter(|&b| b < t_end) {
+        cuts.push(b);
+        at = b;
+    }
     cuts.push(t_end);
     let method = cfg.method.unwrap_or_else(|| method_of(scenario));
     let rtol = cfg.rtol.unwrap_or(scenario.integrator.rtol);
@@ -515,11 +514,7 @@ pub fn run(
     let mut steps_left = scenario.integrator.max_steps;
     for &b in &cuts {
         segments += 1;
-        model.set_attack_time_cap(if b < t_end {
-            b.next_down()
-        } else {
-            f64::INFINITY
-        });
+        model.begin_segment(a, b);
         let mut opts = Options::builder()
             .rtol(rtol)
             .atol(atol)

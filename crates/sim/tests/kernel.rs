@@ -127,8 +127,8 @@ fn identical_followers_share_a_type_and_a_modified_one_gets_its_own() {
 #[test]
 fn kernel_matches_checked_path_with_mixed_attacks() {
     use paboc_plant::Attack;
-    use paboc_sim::closed_loop::attack_signal;
     use paboc_sim::generate::generated_scenario;
+    use paboc_sim::scenario::attack_signal;
     use paboc_sim::scenario::{AttackEntry, AttackLayer, AttackParams};
     let mut scenario = generated_scenario(12, 4, "gen.toml").unwrap();
     // Follower 1: a second actuator attack (a sum); follower 2: observer

@@ -13,9 +13,11 @@
 //! names the file, line, column and field (from the TOML spans), and shape
 //! errors name the matrix and the expected size.
 
+mod build;
 mod raw;
 mod validate;
 
+pub use build::attack_signal;
 pub use validate::{
     AttackEntry, AttackLayer, AttackParams, FigureSettings, FollowerSpec, IntegratorMethod,
     IntegratorSettings, LeaderSpec, MaskSpec, Protocol, Scenario, SimulationSettings,
