@@ -3,32 +3,8 @@
 use crate::ControllerError;
 use nalgebra::DMatrix;
 
-/// ln(f64::MAX): exp(x) is finite iff x ≤ this.
-const LN_MAX: f64 = 709.782_712_893_384;
-
-/// exp(log_gain)·v, finite whenever the true product is representable
-/// (direct product when exp(log_gain) is finite, sign(v)·exp(log_gain +
-/// ln|v|) otherwise); `None` when |exp(log_gain)·v| > f64::MAX. `v = 0`
-/// gives 0. Inputs must be finite.
-#[must_use]
-pub fn exp_times(log_gain: f64, v: f64) -> Option<f64> {
-    if v == 0.0 {
-        return Some(0.0);
-    }
-    let g = log_gain.exp();
-    if g.is_finite() {
-        let p = g * v;
-        if p.is_finite() {
-            return Some(p);
-        }
-    }
-    let e = log_gain + v.abs().ln();
-    if e > LN_MAX {
-        return None;
-    }
-    let p = e.exp().copysign(v);
-    p.is_finite().then_some(p)
-}
+pub use paboc_numeric::exp_times;
+use paboc_numeric::norm2 as norm;
 
 fn check_len(what: &'static str, expected: usize, got: usize) -> Result<(), ControllerError> {
     if expected == got {
@@ -43,8 +19,8 @@ fn check_len(what: &'static str, expected: usize, got: usize) -> Result<(), Cont
 }
 
 fn check_finite(what: &'static str, v: &[f64]) -> Result<(), ControllerError> {
-    match v.iter().enumerate().find(|(_, x)| !x.is_finite()) {
-        Some((index, &value)) => Err(ControllerError::NonFinite { what, index, value }),
+    match paboc_numeric::first_non_finite(v) {
+        Some((index, value)) => Err(ControllerError::NonFinite { what, index, value }),
         None => Ok(()),
     }
 }
@@ -92,15 +68,6 @@ fn mat_vec2(a: &DMatrix<f64>, x: &[f64], b: &DMatrix<f64>, z: &[f64], out: &mut 
         }
         *o = acc;
     }
-}
-
-/// Euclidean norm without intermediate overflow (scaled by the max entry).
-fn norm(v: &[f64]) -> f64 {
-    let max = v.iter().fold(0.0_f64, |m, x| m.max(x.abs()));
-    if max == 0.0 || !max.is_finite() {
-        return max;
-    }
-    max * v.iter().map(|x| (x / max) * (x / max)).sum::<f64>().sqrt()
 }
 
 /// The capability shared by the two controllers: follower i's control law

@@ -3,39 +3,11 @@
 use crate::ObserverError;
 use nalgebra::DMatrix;
 
-/// ln(f64::MAX): exp(x) is finite iff x ≤ this.
-const LN_MAX: f64 = 709.782_712_893_384;
+pub use paboc_numeric::exp_times;
 
 /// Dimension up to which [`DistributedObserver::step`] keeps its RK4 stages
 /// on the stack; larger observers fall back to one heap allocation per step.
 pub const STACK_DIM: usize = 32;
-
-/// exp(log_gain)·v, finite whenever the true product is representable.
-///
-/// Uses the direct product when exp(log_gain) is finite, and
-/// sign(v)·exp(log_gain + ln|v|) otherwise (relative error ≤ |log_gain +
-/// ln|v||·ε_mach ≈ 1.6e-13 at the overflow threshold). `v = 0` gives 0 (the
-/// true product of a finite real exp(ϑ) with 0). Returns `None` when
-/// |exp(log_gain)·v| > f64::MAX. Inputs must be finite.
-#[must_use]
-pub fn exp_times(log_gain: f64, v: f64) -> Option<f64> {
-    if v == 0.0 {
-        return Some(0.0);
-    }
-    let g = log_gain.exp();
-    if g.is_finite() {
-        let p = g * v;
-        if p.is_finite() {
-            return Some(p);
-        }
-    }
-    let e = log_gain + v.abs().ln();
-    if e > LN_MAX {
-        return None;
-    }
-    let p = e.exp().copysign(v);
-    p.is_finite().then_some(p)
-}
 
 fn check_len(what: &'static str, expected: usize, got: usize) -> Result<(), ObserverError> {
     if expected == got {
@@ -50,8 +22,8 @@ fn check_len(what: &'static str, expected: usize, got: usize) -> Result<(), Obse
 }
 
 fn check_finite(what: &'static str, v: &[f64]) -> Result<(), ObserverError> {
-    match v.iter().enumerate().find(|(_, x)| !x.is_finite()) {
-        Some((index, &value)) => Err(ObserverError::NonFinite { what, index, value }),
+    match paboc_numeric::first_non_finite(v) {
+        Some((index, value)) => Err(ObserverError::NonFinite { what, index, value }),
         None => Ok(()),
     }
 }

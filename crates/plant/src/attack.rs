@@ -17,7 +17,8 @@
 //! gives NaN. `eval` never panics for any `t` (a NaN `t` is outside every
 //! window and gives 0).
 
-use crate::{PlantError, rng::SplitMix64};
+use crate::PlantError;
+use paboc_numeric::SplitMix64;
 
 /// An attack signal γ: ℝ → ℝᵈ evaluated into a buffer.
 ///
@@ -765,7 +766,7 @@ impl RandomWalk {
                 let z = match spare.take() {
                     Some(z) => z,
                     None => {
-                        let (a, b) = rng.next_normal_pair();
+                        let (a, b) = rng.normal_pair();
                         spare = Some(b);
                         a
                     }

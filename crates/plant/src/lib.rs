@@ -71,7 +71,6 @@
 mod attack;
 mod dynamics;
 pub mod microgrid;
-mod rng;
 
 pub use attack::{
     Attack, AttackSignal, AttackSum, BoundedDerivative, ConstantBias, EuFdi,

@@ -8,17 +8,10 @@ use std::hint::black_box;
 use criterion::{Criterion, criterion_group, criterion_main};
 use paboc_sim::hull::HullProjector;
 
-/// Deterministic points in [−1, 1) from a 64-bit LCG (Knuth's MMIX constants).
+/// Deterministic points in [−1, 1) from the project's seeded generator.
 fn lcg_points(n: usize, seed: u64) -> Vec<f64> {
-    let mut s = seed;
-    (0..n)
-        .map(|_| {
-            s = s
-                .wrapping_mul(6_364_136_223_846_793_005)
-                .wrapping_add(1_442_695_040_888_963_407);
-            (s >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
-        })
-        .collect()
+    let mut g = paboc_numeric::SplitMix64::new(seed);
+    (0..n).map(|_| g.range(-1.0, 1.0)).collect()
 }
 
 fn bench_hull(c: &mut Criterion) {

@@ -269,20 +269,6 @@ fn levenberg_marquardt(
     (p, cost, it)
 }
 
-/// SplitMix64, for reproducible restarts.
-struct SplitMix(u64);
-
-impl SplitMix {
-    fn next_f64(&mut self) -> f64 {
-        self.0 = self.0.wrapping_add(0x9e37_79b9_7f4a_7c15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
-        z ^= z >> 31;
-        (z >> 11) as f64 / (1u64 << 53) as f64
-    }
-}
-
 /// Fits the leader mask model to samples `(t_k, h_k)` (t_k ascending, t_0 ≥ 0)
 /// knowing the exosystem, from the simple estimate and `restarts` seeded random
 /// starts; returns the fit with the lowest cost.
@@ -326,17 +312,17 @@ pub fn fit_leader_mask(
         p.rows_mut(l + 3, l).copy_from(&wp);
         p
     };
-    let mut rng = SplitMix(seed);
+    let mut rng = paboc_numeric::SplitMix64::new(seed);
     let mut best: Option<MaskFit> = None;
     for k in 0..=restarts {
         let p0 = if k == 0 {
             start(&simple, 0.2, 0.2, 0.2)
         } else {
             let scale = simple.norm().max(1.0);
-            let x0 = simple.map(|v| v + scale * (rng.next_f64() - 0.5));
-            let phi = 0.05 + 2.0 * rng.next_f64();
-            let sigma = 0.05 + 2.0 * rng.next_f64();
-            let delta = 0.05 + 2.0 * rng.next_f64();
+            let x0 = simple.map(|v| v + scale * (rng.unit() - 0.5));
+            let phi = 0.05 + 2.0 * rng.unit();
+            let sigma = 0.05 + 2.0 * rng.unit();
+            let delta = 0.05 + 2.0 * rng.unit();
             start(&x0, phi, sigma, delta)
         };
         let (p, cost, iterations) = levenberg_marquardt(p0, &phis, times, data);

@@ -37,15 +37,10 @@ impl Drop for TempDir {
 
 /// Deterministic pseudo-random `f64` bit patterns (SplitMix64), finite only.
 fn random_values(n: usize, seed: u64) -> Vec<f64> {
-    let mut s = seed;
+    let mut g = paboc_numeric::SplitMix64::new(seed);
     let mut out = Vec::with_capacity(n);
     while out.len() < n {
-        s = s.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = s;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        z ^= z >> 31;
-        let v = f64::from_bits(z);
+        let v = f64::from_bits(g.next_u64());
         if v.is_finite() {
             out.push(v);
         }
@@ -141,17 +136,8 @@ const TIE: f64 = f64::from_bits(4_831_897_797_498_996_858);
 /// subnormals, magnitudes near 1, large and small exponents, short decimals,
 /// integers, ±0, the extremes and the boundaries of fixed notation.
 fn mixed_values(n: usize, seed: u64) -> Vec<f64> {
-    let bits = {
-        let mut s = seed;
-        move || {
-            s = s.wrapping_add(0x9E37_79B9_7F4A_7C15);
-            let mut z = s;
-            z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-            z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-            z ^ (z >> 31)
-        }
-    };
-    let mut next = bits;
+    let mut g = paboc_numeric::SplitMix64::new(seed);
+    let mut next = move || g.next_u64();
     let mut out = vec![
         0.0,
         -0.0,

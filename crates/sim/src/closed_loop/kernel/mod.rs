@@ -81,14 +81,7 @@ pub(crate) fn dot(row: &[f64], v: &[f64]) -> f64 {
 }
 
 /// ‖v‖ without intermediate overflow, as the controller crate computes it.
-#[inline]
-pub(crate) fn norm(v: &[f64]) -> f64 {
-    let max = v.iter().fold(0.0_f64, |m, x| m.max(x.abs()));
-    if max == 0.0 || !max.is_finite() {
-        return max;
-    }
-    max * v.iter().map(|x| (x / max) * (x / max)).sum::<f64>().sqrt()
-}
+pub(crate) use paboc_numeric::norm2 as norm;
 
 /// e^{−ϑ} from e = e^{ϑ}: the reciprocal when e is normal (≤ 1 ulp apart
 /// from exp(−ϑ)), else exp(−ϑ) itself (overflow, underflow, NaN behave as before).
