@@ -70,6 +70,46 @@ fn mat_vec2(a: &DMatrix<f64>, x: &[f64], b: &DMatrix<f64>, z: &[f64], out: &mut 
     }
 }
 
+/// The compensator's smoothing term β(t) = max(exp(−c·t²), β_min) (β_min = 0:
+/// the paper's literal law, which tends to a sign function as t grows).
+#[must_use]
+#[inline]
+pub fn boundary_layer(c: f64, beta_min: f64, t: f64) -> f64 {
+    (-c * t * t).exp().max(beta_min)
+}
+
+/// The adaptive compensator's law on its error signal v (BᵢᵀPᵢεᵢ for the
+/// paper's followers, the local error wᵢ for the DC microgrid):
+/// γ̂ = exp(ρ̂)·v/(‖v‖ + β), written over `v`; returns ‖v‖ (so that
+/// ρ̂̇ = α‖v‖). Each component is exp(ρ̂)·r_k with |r_k| ≤ 1, formed by
+/// [`exp_times`], finite whenever the true value is; v = 0 gives γ̂ = 0 even
+/// when β has underflowed to 0.
+///
+/// # Errors
+/// [`ControllerError::Overflow`] when a component is not representable.
+///
+/// # Example
+/// ```
+/// use paboc_controller::compensate;
+/// let mut v = [3.0, 4.0];
+/// let norm = compensate(&mut v, 0.0, 0.0)?; // β = 0, ρ̂ = 0: the unit vector
+/// assert_eq!((norm, v), (5.0, [0.6, 0.8]));
+/// # Ok::<(), paboc_controller::ControllerError>(())
+/// ```
+pub fn compensate(v: &mut [f64], beta: f64, rho_hat: f64) -> Result<f64, ControllerError> {
+    let nv = norm(v);
+    let denom = nv + beta;
+    for (k, g) in v.iter_mut().enumerate() {
+        let ratio = if *g == 0.0 { 0.0 } else { *g / denom };
+        *g = exp_times(rho_hat, ratio).ok_or(ControllerError::Overflow {
+            rho_hat,
+            component: k,
+            ratio,
+        })?;
+    }
+    Ok(nv)
+}
+
 /// The capability shared by the two controllers: follower i's control law
 /// uᵢ(t, xᵢ, ζᵢ, ρ̂ᵢ) and the rate of its adaptive state ρ̂ᵢ.
 pub trait FollowerController {
@@ -422,7 +462,7 @@ impl ResilientController {
     /// The smoothing term β(t) = max(exp(−cᵢt²), β_min).
     #[must_use]
     pub fn beta(&self, t: f64) -> f64 {
-        (-self.c * t * t).exp().max(self.beta_min)
+        boundary_layer(self.c, self.beta_min, t)
     }
 
     /// Writes the tracking error εᵢ = xᵢ − Πᵢζᵢ into `eps_out` (length n).
@@ -484,16 +524,7 @@ impl ResilientController {
             *o = acc;
         }
         check_finite("BtPe", gamma_hat_out)?;
-        let nv = norm(gamma_hat_out);
-        let denom = nv + self.beta(t);
-        for (k, g) in gamma_hat_out.iter_mut().enumerate() {
-            let ratio = if *g == 0.0 { 0.0 } else { *g / denom };
-            *g = exp_times(rho_hat, ratio).ok_or(ControllerError::Overflow {
-                rho_hat,
-                component: k,
-                ratio,
-            })?;
-        }
+        let nv = compensate(gamma_hat_out, self.beta(t), rho_hat)?;
         let rate = self.alpha * nv;
         check_finite("rho_hat rate", &[rate])?;
         Ok(rate)

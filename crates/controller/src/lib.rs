@@ -88,6 +88,6 @@ mod error;
 
 pub use controller::{
     FollowerController, ResilientController, ResilientControllerBuilder, StandardController,
-    exp_times,
+    boundary_layer, compensate, exp_times,
 };
 pub use error::ControllerError;

@@ -46,6 +46,12 @@
 //! **Standard observer (eq. 31, [`StandardObserver`]).**
 //! ζ̇ᵢ = Sζᵢ + ϑᵢ ξᵢ (+ γᴼᴸᵢ under attack), ϑ̇ᵢ = qᵢ ξᵢᵀξᵢ.
 //!
+//! **Fixed-gain observer ([`ConsensusObserver`]).** ζ̇ᵢ = Sζᵢ + c ξᵢ + γᵢ
+//! with a constant coupling gain c and no adaptation (ϑ̇ᵢ = 0): the classical
+//! distributed observer, and with S = 0 the dynamic-consensus average
+//! estimator of the DC-microgrid case (γᵢ then carries the local signal's
+//! derivative).
+//!
 //! # Use in a simulator
 //!
 //! Per right-hand-side evaluation: fill flat buffers of what is sent
@@ -109,7 +115,8 @@ mod observer;
 
 pub use containment::containment_error;
 pub use error::ObserverError;
-pub use mask::{FollowerMask, LeaderMask, Mask, NoMask, mask_all};
+pub use mask::{AdditiveMask, FollowerMask, LeaderMask, Mask, NoMask, mask_all};
 pub use observer::{
-    DistributedObserver, ResilientObserver, STACK_DIM, StandardObserver, exp_times,
+    ConsensusObserver, DistributedObserver, ResilientObserver, STACK_DIM, StandardObserver,
+    exp_times,
 };

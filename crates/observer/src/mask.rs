@@ -220,6 +220,90 @@ impl Mask for FollowerMask {
     }
 }
 
+/// The additive decaying mask h(t, x) = x + ℘e^{−δt} (component-wise in ℘).
+///
+/// Used by the DC-microgrid case with offsets that sum to zero over the
+/// senders, so that the average of what is sent equals the true average at
+/// every t (the dynamic-consensus observer estimates an average). Definition 8:
+/// C4 (h strictly increasing in x) and C5 (|h − x| = |℘ₖ|e^{−δt} strictly
+/// decreasing to 0) hold for every x; C1 (h(0, x) ≠ x) holds exactly for the
+/// components with ℘ₖ ≠ 0 (a zero offset, allowed so that zero-sum offset sets
+/// can include it, transmits that component unmasked).
+#[derive(Debug, Clone, PartialEq)]
+pub struct AdditiveMask {
+    offset: Vec<f64>,
+    decay: f64,
+}
+
+impl AdditiveMask {
+    /// The mask with offsets ℘ (finite, any sign, dimension ℘.len() ≥ 1) and
+    /// decay rate δ (> 0, finite).
+    ///
+    /// # Errors
+    /// [`ObserverError::InvalidParameter`] for a non-finite offset or a decay
+    /// rate that is not > 0 and finite; [`ObserverError::DimensionMismatch`]
+    /// for an empty ℘.
+    ///
+    /// # Example
+    /// ```
+    /// use paboc_observer::{AdditiveMask, Mask};
+    /// let h = AdditiveMask::new(vec![0.5], 2.0)?;
+    /// let mut out = [0.0];
+    /// h.apply(0.0, &[48.0], 0.0, &mut out)?;
+    /// assert_eq!(out, [48.5]);
+    /// # Ok::<(), paboc_observer::ObserverError>(())
+    /// ```
+    pub fn new(offset: impl Into<Vec<f64>>, decay: f64) -> Result<Self, ObserverError> {
+        let offset = offset.into();
+        if offset.is_empty() {
+            return Err(ObserverError::DimensionMismatch {
+                what: "mask offset",
+                expected: 1,
+                got: 0,
+            });
+        }
+        if let Some((_, value)) = paboc_numeric::first_non_finite(&offset) {
+            return Err(ObserverError::InvalidParameter {
+                name: "mask offset",
+                value,
+                requirement: "finite",
+            });
+        }
+        Ok(Self {
+            offset,
+            decay: positive("mask decay", decay)?,
+        })
+    }
+
+    /// ℘.
+    #[must_use]
+    pub fn offset(&self) -> &[f64] {
+        &self.offset
+    }
+
+    /// δ.
+    #[must_use]
+    pub fn decay(&self) -> f64 {
+        self.decay
+    }
+}
+
+impl Mask for AdditiveMask {
+    fn dim(&self) -> usize {
+        self.offset.len()
+    }
+
+    fn apply(&self, t: f64, x: &[f64], _aux: f64, out: &mut [f64]) -> Result<(), ObserverError> {
+        check_len("additive mask input", self.offset.len(), x.len())?;
+        check_len("additive mask output", self.offset.len(), out.len())?;
+        let decay = (-self.decay * t).exp();
+        for ((o, &xk), &wk) in out.iter_mut().zip(x).zip(&self.offset) {
+            *o = xk + wk * decay;
+        }
+        Ok(())
+    }
+}
+
 /// The identity mask h(t, x) = x (no privacy; used for the unmasked ξᵢ).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct NoMask {

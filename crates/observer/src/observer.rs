@@ -492,3 +492,74 @@ mod tests {
         assert!(obs.step(-1.0, &mut z, &mut th, &[1.0], &[]).is_err());
     }
 }
+
+/// The fixed-gain distributed observer ζ̇ᵢ = Sζᵢ + c·ξᵢ + γᵢ, ϑ̇ᵢ = 0: no
+/// adaptation (ϑᵢ is ignored and stays constant).
+///
+/// With S = 0 and γᵢ = the derivative of a local measurement, this is the
+/// dynamic-consensus estimator of the network average used by the
+/// conventional DC-microgrid secondary control (Nasirian et al., IEEE TEC
+/// 29(4), 2014).
+#[derive(Debug, Clone, PartialEq)]
+pub struct ConsensusObserver {
+    s: DMatrix<f64>,
+    gain: f64,
+}
+
+impl ConsensusObserver {
+    /// Validates and builds the observer for `s` and the coupling gain `gain`
+    /// (> 0, finite).
+    ///
+    /// # Errors
+    /// As [`ResilientObserver::new`], with `gain` in the place of q.
+    ///
+    /// # Example
+    /// ```
+    /// use nalgebra::DMatrix;
+    /// use paboc_observer::{ConsensusObserver, DistributedObserver};
+    /// let obs = ConsensusObserver::new(DMatrix::zeros(1, 1), 1.0)?;
+    /// let mut dz = [0.0];
+    /// // ξ = 0.5 (neighbours above), local derivative 0.1.
+    /// let dtheta = obs.derivative(&[48.0], 0.0, &[0.5], &[0.1], &mut dz)?;
+    /// assert_eq!((dz[0], dtheta), (0.6, 0.0));
+    /// # Ok::<(), paboc_observer::ObserverError>(())
+    /// ```
+    pub fn new(s: DMatrix<f64>, gain: f64) -> Result<Self, ObserverError> {
+        validate(&s, gain)?;
+        Ok(Self { s, gain })
+    }
+
+    /// The coupling gain c.
+    #[must_use]
+    pub fn gain(&self) -> f64 {
+        self.gain
+    }
+}
+
+impl DistributedObserver for ConsensusObserver {
+    fn dim(&self) -> usize {
+        self.s.nrows()
+    }
+
+    fn derivative(
+        &self,
+        zeta: &[f64],
+        theta: f64,
+        xi: &[f64],
+        attack: &[f64],
+        dzeta: &mut [f64],
+    ) -> Result<f64, ObserverError> {
+        linear_part(&self.s, 0.0, zeta, theta, xi, attack, dzeta)?;
+        for (k, (d, &x)) in dzeta.iter_mut().zip(xi).enumerate() {
+            *d += self.gain * x;
+            if !d.is_finite() {
+                return Err(ObserverError::NonFinite {
+                    what: "dzeta",
+                    index: k,
+                    value: *d,
+                });
+            }
+        }
+        Ok(0.0)
+    }
+}

@@ -56,7 +56,13 @@ use std::ops::{ControlFlow, Range};
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
-use paboc_observer::{FollowerMask, Mask, ObserverError, exp_times};
+use std::sync::Arc;
+
+use paboc_controller::ControllerError;
+pub use paboc_observer::AdditiveMask;
+use paboc_observer::{
+    ConsensusObserver, DistributedObserver, FollowerMask, Mask, ObserverError, ResilientObserver,
+};
 use paboc_plant::microgrid::{Microgrid, MicrogridSpec, STATES_PER_DG};
 use paboc_plant::{Dynamics, EuFdi, Window};
 use serde::{Deserialize, Serialize};
@@ -92,55 +98,6 @@ impl MgController {
             Self::Conventional => "conventional",
             Self::Proposed => "proposed",
         }
-    }
-}
-
-/// The additive, zero-sum, decaying mask h(t, x) = x + ℘ e^{−δt} of one
-/// sender (dimension 1, `aux` ignored).
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct AdditiveMask {
-    offset: f64,
-    decay: f64,
-}
-
-impl AdditiveMask {
-    /// Offset ℘ (finite) and decay rate δ (finite, > 0).
-    ///
-    /// # Errors
-    /// [`ObserverError::InvalidParameter`] otherwise.
-    pub fn new(offset: f64, decay: f64) -> Result<Self, ObserverError> {
-        if !offset.is_finite() {
-            return Err(ObserverError::InvalidParameter {
-                name: "mask offset",
-                value: offset,
-                requirement: "finite",
-            });
-        }
-        if !(decay.is_finite() && decay > 0.0) {
-            return Err(ObserverError::InvalidParameter {
-                name: "mask decay",
-                value: decay,
-                requirement: "finite and > 0",
-            });
-        }
-        Ok(Self { offset, decay })
-    }
-}
-
-impl Mask for AdditiveMask {
-    fn dim(&self) -> usize {
-        1
-    }
-    fn apply(&self, t: f64, x: &[f64], _aux: f64, out: &mut [f64]) -> Result<(), ObserverError> {
-        if x.len() != 1 || out.len() != 1 {
-            return Err(ObserverError::DimensionMismatch {
-                what: "additive mask input/output",
-                expected: 1,
-                got: x.len().max(out.len()),
-            });
-        }
-        out[0] = x[0] + self.offset * (-self.decay * t).exp();
-        Ok(())
     }
 }
 
@@ -246,7 +203,12 @@ pub struct SecondaryLoop {
     r_vir: Vec<f64>,
     nbrs: Vec<Vec<(usize, f64)>>,
     s: SecondarySettings,
-    masks: Vec<Box<dyn Mask>>,
+    /// The mask on what DG j sends (proposed controller).
+    masks: Vec<Arc<dyn Mask + Send + Sync>>,
+    /// DG i's observer of the average voltage (paboc-observer): the exp(ϑ)
+    /// observer for the proposed layer, the fixed-gain consensus observer for
+    /// the conventional one, both with S = 0 and the local V̇ᵢ as input.
+    observers: Vec<Arc<dyn DistributedObserver + Send + Sync>>,
     attack_u: Vec<EuFdi>,
     attack_ol: Vec<EuFdi>,
     /// Attacks are evaluated at min(t, cap) (segment ends just before an onset).
@@ -268,13 +230,21 @@ impl std::fmt::Debug for SecondaryLoop {
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 #[non_exhaustive]
 pub enum MgRhsError {
-    /// exp(ϑ)·ξ or exp(ρ̂)·ratio overflowed.
-    #[error("exp overflow in {what} of DG {dg}")]
-    Overflow {
-        /// Which product.
-        what: &'static str,
+    /// DG i's observer (exp(ϑ)·ξ overflow, non-finite values).
+    #[error("DG {dg}: observer: {source}")]
+    Observer {
         /// 1-based DG.
         dg: usize,
+        /// The observer's error.
+        source: ObserverError,
+    },
+    /// DG i's compensator (exp(ρ̂)·w/(|w| + β) overflow).
+    #[error("DG {dg}: compensator: {source}")]
+    Compensator {
+        /// 1-based DG.
+        dg: usize,
+        /// The controller crate's error.
+        source: ControllerError,
     },
     /// A mask failed.
     #[error("mask: {0}")]
@@ -331,20 +301,41 @@ impl SecondaryLoop {
                     .collect()
             })
             .collect();
-        let masks: Vec<Box<dyn Mask>> = match &s.mask {
+        let masks: Vec<Arc<dyn Mask + Send + Sync>> = match &s.mask {
             MaskChoice::Additive { offset, decay } => offset
                 .iter()
-                .map(|&o| AdditiveMask::new(o, *decay).map(|m| Box::new(m) as Box<dyn Mask>))
+                .map(|&o| {
+                    AdditiveMask::new(vec![o], *decay)
+                        .map(|m| Arc::new(m) as Arc<dyn Mask + Send + Sync>)
+                })
                 .collect::<Result<_, _>>()?,
             MaskChoice::Multiplicative { phi, sigma, offset } => offset
                 .iter()
                 .map(|&o| {
-                    FollowerMask::new(*phi, *sigma, vec![o]).map(|m| Box::new(m) as Box<dyn Mask>)
+                    FollowerMask::new(*phi, *sigma, vec![o])
+                        .map(|m| Arc::new(m) as Arc<dyn Mask + Send + Sync>)
                 })
                 .collect::<Result<_, _>>()?,
             MaskChoice::None => (0..n)
-                .map(|_| Box::new(paboc_observer::NoMask::new(1)) as Box<dyn Mask>)
+                .map(|_| Arc::new(paboc_observer::NoMask::new(1)) as Arc<dyn Mask + Send + Sync>)
                 .collect(),
+        };
+        let zero = nalgebra::DMatrix::zeros(1, 1);
+        let observers: Vec<Arc<dyn DistributedObserver + Send + Sync>> = match ctl {
+            MgController::Proposed => {
+                s.q.iter()
+                    .map(|&q| {
+                        ResilientObserver::new(zero.clone(), q)
+                            .map(|o| Arc::new(o) as Arc<dyn DistributedObserver + Send + Sync>)
+                    })
+                    .collect::<Result<_, _>>()?
+            }
+            MgController::Conventional => (0..n)
+                .map(|_| {
+                    ConsensusObserver::new(zero.clone(), 1.0)
+                        .map(|o| Arc::new(o) as Arc<dyn DistributedObserver + Send + Sync>)
+                })
+                .collect::<Result<_, _>>()?,
         };
         let (mut attack_u, mut attack_ol) = (Vec::new(), Vec::new());
         if scn.attacks_enabled {
@@ -367,6 +358,7 @@ impl SecondaryLoop {
             nbrs,
             s,
             masks,
+            observers,
             attack_u,
             attack_ol,
             cap: f64::INFINITY,
@@ -429,15 +421,12 @@ fn sharing_term(nbrs: &[(usize, f64)], ri: impl Fn(usize) -> f64, i: usize) -> f
 }
 
 impl SecondarySettings {
-    /// β(t) = max(exp(−c t²), floor), or exp(−c t²) for the literal law.
+    /// β(t) = max(exp(−c t²), floor), or exp(−c t²) for the literal law
+    /// ([`paboc_controller::boundary_layer`]).
     #[must_use]
     pub fn beta(&self, t: f64) -> f64 {
-        let b = (-self.beta_c * t * t).exp();
-        if self.literal {
-            b
-        } else {
-            b.max(self.beta_floor)
-        }
+        let floor = if self.literal { 0.0 } else { self.beta_floor };
+        paboc_controller::boundary_layer(self.beta_c, floor, t)
     }
 }
 
@@ -462,53 +451,42 @@ impl OdeSystem for SecondaryLoop {
                 self.masks[j].apply(t, &vbar[j..=j], y[bt + j], &mut self.sent[j..=j])?;
             }
         }
+        let beta = self.beta(t);
         for i in 0..n {
             let v_dot = self.dplant[STATES_PER_DG * i + 1];
             let s_i = self.sharing(y, i);
             let g_a = Self::attack(&self.attack_u, ta, i);
             let g_ol = Self::attack(&self.attack_ol, ta, i);
             let mut u = self.s.pinning[i] * (self.v_ref - vbar[i]) + s_i + g_a;
+            // ξᵢ = Σⱼ aᵢⱼ (what j sends − V̄ᵢ): masked for the proposed layer.
+            let sent: &[f64] = match self.ctl {
+                MgController::Proposed => &self.sent,
+                MgController::Conventional => vbar,
+            };
+            let xi: f64 = self.nbrs[i]
+                .iter()
+                .map(|&(j, a)| a * (sent[j] - vbar[i]))
+                .sum();
+            let mut dvbar = [0.0];
+            dy[bt + i] = self.observers[i]
+                .derivative(&vbar[i..=i], y[bt + i], &[xi], &[v_dot + g_ol], &mut dvbar)
+                .map_err(|source| MgRhsError::Observer { dg: i + 1, source })?;
+            dy[bb + i] = dvbar[0];
             match self.ctl {
-                MgController::Conventional => {
-                    let c: f64 = self.nbrs[i]
-                        .iter()
-                        .map(|&(j, a)| a * (vbar[j] - vbar[i]))
-                        .sum();
-                    dy[bb + i] = v_dot + c + g_ol;
-                    dy[bt + i] = 0.0;
-                    dy[br + i] = 0.0;
-                }
+                MgController::Conventional => dy[br + i] = 0.0,
                 MgController::Proposed => {
-                    let xi: f64 = self.nbrs[i]
-                        .iter()
-                        .map(|&(j, a)| a * (self.sent[j] - vbar[i]))
-                        .sum();
-                    let coupled = exp_times(y[bt + i], xi).ok_or(MgRhsError::Overflow {
-                        what: "exp(ϑ)·ξ",
-                        dg: i + 1,
-                    })?;
-                    dy[bb + i] = v_dot + coupled + g_ol;
-                    dy[bt + i] = self.s.q[i] * xi * xi;
-                    let w = (y[STATES_PER_DG * i + 1] - self.v_ref) - s_i;
-                    u -= compensation(w, self.beta(t), y[br + i]).ok_or(MgRhsError::Overflow {
-                        what: "exp(ρ̂)·w/(|w| + β)",
-                        dg: i + 1,
-                    })?;
-                    dy[br + i] = self.s.alpha[i] * w.abs();
+                    // The CPL compensator on the local error wᵢ.
+                    let mut g = [(y[STATES_PER_DG * i + 1] - self.v_ref) - s_i];
+                    let w_norm = paboc_controller::compensate(&mut g, beta, y[br + i])
+                        .map_err(|source| MgRhsError::Compensator { dg: i + 1, source })?;
+                    u -= g[0];
+                    dy[br + i] = self.s.alpha[i] * w_norm;
                 }
             }
             dy[bv + i] = u;
         }
         Ok(())
     }
-}
-
-/// The scalar CPL compensator γ̂ = w/(|w| + β)·exp(ρ̂), overflow-safe
-/// (`None` if not representable).
-#[must_use]
-pub fn compensation(w: f64, beta: f64, rho_hat: f64) -> Option<f64> {
-    let r = if w == 0.0 { 0.0 } else { w / (w.abs() + beta) };
-    paboc_controller::exp_times(rho_hat, r)
 }
 
 /// Settings of one microgrid run beyond the scenario's.
@@ -783,7 +761,9 @@ pub fn run_microgrid(scn: &MicrogridScenario, cfg: &MgRunConfig) -> Result<MgRes
                 srow[n + i] = ys[br + i];
                 srow[2 * n + i] = if proposed { w } else { 0.0 };
                 srow[3 * n + i] = if proposed {
-                    compensation(w, beta, ys[br + i]).unwrap_or(f64::INFINITY.copysign(w))
+                    let mut g = [w];
+                    paboc_controller::compensate(&mut g, beta, ys[br + i])
+                        .map_or(f64::INFINITY.copysign(w), |_| g[0])
                 } else {
                     0.0
                 };
