@@ -3,39 +3,11 @@
 use crate::ObserverError;
 use nalgebra::DMatrix;
 
-/// ln(f64::MAX): exp(x) is finite iff x ≤ this.
-const LN_MAX: f64 = 709.782_712_893_384;
+pub use paboc_numeric::exp_times;
 
 /// Dimension up to which [`DistributedObserver::step`] keeps its RK4 stages
 /// on the stack; larger observers fall back to one heap allocation per step.
 pub const STACK_DIM: usize = 32;
-
-/// exp(log_gain)·v, finite whenever the true product is representable.
-///
-/// Uses the direct product when exp(log_gain) is finite, and
-/// sign(v)·exp(log_gain + ln|v|) otherwise (relative error ≤ |log_gain +
-/// ln|v||·ε_mach ≈ 1.6e-13 at the overflow threshold). `v = 0` gives 0 (the
-/// true product of a finite real exp(ϑ) with 0). Returns `None` when
-/// |exp(log_gain)·v| > f64::MAX. Inputs must be finite.
-#[must_use]
-pub fn exp_times(log_gain: f64, v: f64) -> Option<f64> {
-    if v == 0.0 {
-        return Some(0.0);
-    }
-    let g = log_gain.exp();
-    if g.is_finite() {
-        let p = g * v;
-        if p.is_finite() {
-            return Some(p);
-        }
-    }
-    let e = log_gain + v.abs().ln();
-    if e > LN_MAX {
-        return None;
-    }
-    let p = e.exp().copysign(v);
-    p.is_finite().then_some(p)
-}
 
 fn check_len(what: &'static str, expected: usize, got: usize) -> Result<(), ObserverError> {
     if expected == got {
@@ -50,8 +22,8 @@ fn check_len(what: &'static str, expected: usize, got: usize) -> Result<(), Obse
 }
 
 fn check_finite(what: &'static str, v: &[f64]) -> Result<(), ObserverError> {
-    match v.iter().enumerate().find(|(_, x)| !x.is_finite()) {
-        Some((index, &value)) => Err(ObserverError::NonFinite { what, index, value }),
+    match paboc_numeric::first_non_finite(v) {
+        Some((index, value)) => Err(ObserverError::NonFinite { what, index, value }),
         None => Ok(()),
     }
 }
@@ -518,5 +490,76 @@ mod tests {
         assert!(order > 4.8, "local order {order} (errors {errs:?})");
         let (mut z, mut th) = ([0.0], 0.0);
         assert!(obs.step(-1.0, &mut z, &mut th, &[1.0], &[]).is_err());
+    }
+}
+
+/// The fixed-gain distributed observer ζ̇ᵢ = Sζᵢ + c·ξᵢ + γᵢ, ϑ̇ᵢ = 0: no
+/// adaptation (ϑᵢ is ignored and stays constant).
+///
+/// With S = 0 and γᵢ = the derivative of a local measurement, this is the
+/// dynamic-consensus estimator of the network average used by the
+/// conventional DC-microgrid secondary control (Nasirian et al., IEEE TEC
+/// 29(4), 2014).
+#[derive(Debug, Clone, PartialEq)]
+pub struct ConsensusObserver {
+    s: DMatrix<f64>,
+    gain: f64,
+}
+
+impl ConsensusObserver {
+    /// Validates and builds the observer for `s` and the coupling gain `gain`
+    /// (> 0, finite).
+    ///
+    /// # Errors
+    /// As [`ResilientObserver::new`], with `gain` in the place of q.
+    ///
+    /// # Example
+    /// ```
+    /// use nalgebra::DMatrix;
+    /// use paboc_observer::{ConsensusObserver, DistributedObserver};
+    /// let obs = ConsensusObserver::new(DMatrix::zeros(1, 1), 1.0)?;
+    /// let mut dz = [0.0];
+    /// // ξ = 0.5 (neighbours above), local derivative 0.1.
+    /// let dtheta = obs.derivative(&[48.0], 0.0, &[0.5], &[0.1], &mut dz)?;
+    /// assert_eq!((dz[0], dtheta), (0.6, 0.0));
+    /// # Ok::<(), paboc_observer::ObserverError>(())
+    /// ```
+    pub fn new(s: DMatrix<f64>, gain: f64) -> Result<Self, ObserverError> {
+        validate(&s, gain)?;
+        Ok(Self { s, gain })
+    }
+
+    /// The coupling gain c.
+    #[must_use]
+    pub fn gain(&self) -> f64 {
+        self.gain
+    }
+}
+
+impl DistributedObserver for ConsensusObserver {
+    fn dim(&self) -> usize {
+        self.s.nrows()
+    }
+
+    fn derivative(
+        &self,
+        zeta: &[f64],
+        theta: f64,
+        xi: &[f64],
+        attack: &[f64],
+        dzeta: &mut [f64],
+    ) -> Result<f64, ObserverError> {
+        linear_part(&self.s, 0.0, zeta, theta, xi, attack, dzeta)?;
+        for (k, (d, &x)) in dzeta.iter_mut().zip(xi).enumerate() {
+            *d += self.gain * x;
+            if !d.is_finite() {
+                return Err(ObserverError::NonFinite {
+                    what: "dzeta",
+                    index: k,
+                    value: *d,
+                });
+            }
+        }
+        Ok(0.0)
     }
 }
