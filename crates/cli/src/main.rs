@@ -94,6 +94,10 @@ enum Command {
         /// Data files and summary only, no figures.
         #[arg(long)]
         no_figures: bool,
+        /// Stop with status `stalled` when the run advances slower than this
+        /// many simulated seconds per wall second (default: span/600; 0: never).
+        #[arg(long)]
+        min_speed: Option<f64>,
     },
     /// Eavesdropper study: reconstruct leaders' x_r(0) and followers' ζ_j from
     /// the masked transmissions over windows [0, T] (docs/privacy.md).
@@ -150,6 +154,10 @@ enum Command {
         /// Data files and summaries only, no figures.
         #[arg(long)]
         no_figures: bool,
+        /// Stop with status `stalled` when the run advances slower than this
+        /// many simulated seconds per wall second (default: span/600; 0: never).
+        #[arg(long)]
+        min_speed: Option<f64>,
     },
     /// Time our whole process (`run --protocol proposed --no-figures`) against
     /// the SciPy peer on this machine; print medians, ratios and agreement.
@@ -333,6 +341,7 @@ fn dispatch(cli: Cli) -> Result<u8, Failure> {
             t_end,
             out,
             no_figures,
+            min_speed,
         } => {
             let s = load(scenario.as_deref())?;
             let designs = design_all(&s).map_err(|e| Failure {
@@ -344,13 +353,15 @@ fn dispatch(cli: Cli) -> Result<u8, Failure> {
             cfg.out_dir = Some(out.clone());
             cfg.progress = std::io::stderr().is_terminal();
             cfg.stop = Some(stop_flag());
+            cfg.min_speed = min_speed;
+            cfg.warn = true;
             let r = run(&s, &designs, &cfg).map_err(invalid)?;
             if !no_figures {
                 run_figures(&s, &r, &out).map_err(invalid)?;
             }
             print_summary(&r);
             outln!("files written to {}", out.display());
-            Ok(0)
+            Ok(diagnostic_code(&[&r]))
         }
         Command::Eavesdrop { scenario, out, doc } => {
             let s = load(scenario.as_deref())?;
@@ -391,6 +402,7 @@ fn dispatch(cli: Cli) -> Result<u8, Failure> {
             t_end,
             out,
             no_figures,
+            min_speed,
         } => {
             let s = load(scenario.as_deref())?;
             let designs = design_all(&s).map_err(|e| Failure {
@@ -401,11 +413,13 @@ fn dispatch(cli: Cli) -> Result<u8, Failure> {
             cfg.t_end = t_end;
             cfg.progress = std::io::stderr().is_terminal();
             cfg.stop = Some(stop_flag());
+            cfg.min_speed = min_speed;
+            cfg.warn = true;
             let c = compare(&s, &designs, &cfg, Some(&out), !no_figures).map_err(invalid)?;
             print_summary(&c.standard);
             print_summary(&c.proposed);
             outln!("files written to {}", out.display());
-            Ok(0)
+            Ok(diagnostic_code(&[&c.standard, &c.proposed]))
         }
         Command::Bench {
             peer,
@@ -476,11 +490,30 @@ fn stop_flag() -> Arc<AtomicBool> {
     flag
 }
 
+/// Exit code 1 when a run stopped on a run-time diagnostic (stalled,
+/// precision lost): its numbers after that time are not to be trusted.
+fn diagnostic_code(runs: &[&RunResult]) -> u8 {
+    let mut code = 0;
+    for r in runs {
+        let st = &r.summary.status;
+        if st.is_diagnostic_failure() {
+            eprintln!(
+                "error: {} run at t = {:.4} s: {}",
+                r.summary.protocol_name(),
+                r.summary.t_reached,
+                st.describe()
+            );
+            code = 1;
+        }
+    }
+    code
+}
+
 fn print_summary(r: &RunResult) {
     let s = &r.summary;
     outln!(
         "{} protocol: {} at t = {:.3} s ({} steps, {} rejected, {} RHS evaluations, {:.3} s wall)",
-        s.protocol.as_str(),
+        s.protocol_name(),
         s.status.describe(),
         s.t_reached,
         s.integrator.stats.steps,

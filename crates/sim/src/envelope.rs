@@ -449,6 +449,8 @@ fn short_status(st: &RunStatus) -> String {
         RunStatus::NonFinite { .. } => "non-finite (stopped)".to_owned(),
         RunStatus::MaxSteps => "step budget".to_owned(),
         RunStatus::StepSizeUnderflow { .. } => "step-size underflow".to_owned(),
+        RunStatus::Stalled { .. } => "stalled".to_owned(),
+        RunStatus::PrecisionLost { .. } => "precision lost".to_owned(),
     }
 }
 

@@ -52,8 +52,9 @@
 //! # Ok::<(), paboc_sim::SimError>(())
 //! ```
 
-use std::ops::{ControlFlow, Range};
+use std::ops::Range;
 use std::path::{Path, PathBuf};
+use std::sync::atomic::AtomicBool;
 use std::time::Instant;
 
 use std::sync::Arc;
@@ -64,14 +65,17 @@ use paboc_observer::{
     ConsensusObserver, DistributedObserver, FollowerMask, Mask, ObserverError, ResilientObserver,
 };
 use paboc_plant::microgrid::{Microgrid, MicrogridSpec, STATES_PER_DG};
-use paboc_plant::{Dynamics, EuFdi, Window};
+use paboc_plant::{Attack, Dynamics, EuFdi, Window};
 use serde::{Deserialize, Serialize};
 use toml::Spanned;
 
 use crate::SimError;
-use crate::integrate::{Method, OdeSystem, Options, RosenbrockScheme, Solver, Stats};
-use crate::record::{ChannelSpec, CsvMcapRecorder, MemoryRecorder, Recorder, write_json_atomic};
-use crate::run::RunStatus;
+use crate::driver::{Control, DriverSettings, Probe, drive};
+use crate::integrate::{Method, OdeSystem, RosenbrockScheme};
+use crate::record::{
+    ChannelSpec, CsvMcapRecorder, MemoryRecorder, Progress, Recorder, write_json_atomic,
+};
+use crate::run::{ProgressProbe, RunStatus};
 use crate::scenario::{ScenarioError, line_col};
 
 /// The case-study scenario file `scenarios/microgrid.toml`, embedded.
@@ -433,6 +437,22 @@ impl SecondarySettings {
 impl OdeSystem for SecondaryLoop {
     type Error = MgRhsError;
 
+    fn next_breakpoint(&self, t: f64) -> Option<f64> {
+        self.attack_u
+            .iter()
+            .chain(&self.attack_ol)
+            .filter_map(|a| a.next_breakpoint(t))
+            .filter(|&b| b > t)
+            .min_by(f64::total_cmp)
+    }
+
+    /// Attacks are evaluated at their left limit at the segment's end.
+    fn begin_segment(&mut self, t: f64, _y: &[f64]) {
+        self.cap = self
+            .next_breakpoint(t)
+            .map_or(f64::INFINITY, f64::next_down);
+    }
+
     fn dim(&self) -> usize {
         (STATES_PER_DG + 4) * self.n
     }
@@ -500,6 +520,10 @@ pub struct MgRunConfig {
     pub record_interval: Option<f64>,
     /// Output directory (`microgrid.csv`, `measures.csv`, `secondary.csv`, `run.mcap`, `summary.json`).
     pub out_dir: Option<PathBuf>,
+    /// Set from another thread (e.g. a signal handler) to stop the run cleanly.
+    pub stop: Option<Arc<AtomicBool>>,
+    /// Show a progress line on stderr (only on a terminal, only after 1 s).
+    pub progress: bool,
 }
 
 impl MgRunConfig {
@@ -511,6 +535,8 @@ impl MgRunConfig {
             t_end: None,
             record_interval: None,
             out_dir: None,
+            stop: None,
+            progress: false,
         }
     }
 }
@@ -689,114 +715,73 @@ pub fn run_microgrid(scn: &MicrogridScenario, cfg: &MgRunConfig) -> Result<MgRes
     for d in &mut disk {
         d.start(&channels)?;
     }
-    let mut cuts: Vec<f64> = if scn.attacks_enabled {
-        scn.attacks
-            .iter()
-            .map(|a| a.signal.window().onset())
-            .filter(|&s| s > 0.0 && s < t_end)
-            .collect()
-    } else {
-        Vec::new()
-    };
-    cuts.sort_by(f64::total_cmp);
-    cuts.dedup();
-    cuts.push(t_end);
     let method = Method::Rosenbrock(scn.integrator.scheme);
-    let mut y = sys.initial_state()?;
-    let bb = sys.block(2).start;
-    let r_vir = sys.r_vir.clone();
-    let v_ref = scn.spec.v_ref;
-    let mut row = vec![0.0; 3 * n];
-    let mut mrow = vec![0.0; n + 2];
-    let mut srow = vec![0.0; 4 * n];
-    let (bt, br) = (sys.block(3).start, sys.block(4).start);
-    let nbrs = sys.nbrs.clone();
-    let secondary = &scn.secondary;
-    let proposed = cfg.controller == MgController::Proposed;
-    let mut ri = vec![0.0; n];
-    let mut stats = Stats::default();
-    let mut status = RunStatus::Completed;
-    let mut failure: Option<SimError> = None;
-    let mut last_t = f64::NEG_INFINITY;
-    let mut a = 0.0;
-    let mut steps_left = scn.integrator.max_steps;
-    let mut segments = 0;
-    for &b in &cuts {
-        segments += 1;
-        sys.cap = if b < t_end {
-            b.next_down()
-        } else {
-            f64::INFINITY
-        };
-        let opts = Options::builder()
-            .rtol(scn.integrator.rtol)
-            .atol(scn.integrator.atol)
-            .h_max(scn.integrator.max_step)
-            .max_steps(steps_left.max(1))
-            .record_interval(dt)
-            .build()?;
-        let mut solver = Solver::new(method, sys.dim(), &opts)?;
-        let outcome = solver.run(&mut sys, a, b, &y, |t, ys| {
-            if t <= last_t + 1e-9 * dt {
-                return ControlFlow::Continue(());
+    let y0 = sys.initial_state()?;
+    let mut meter = MgMeter {
+        n,
+        bb: sys.block(2).start,
+        bt: sys.block(3).start,
+        br: sys.block(4).start,
+        r_vir: sys.r_vir.clone(),
+        v_ref: scn.spec.v_ref,
+        nbrs: sys.nbrs.clone(),
+        secondary: scn.secondary.clone(),
+        proposed: cfg.controller == MgController::Proposed,
+        row: vec![0.0; 3 * n],
+        mrow: vec![0.0; n + 2],
+        srow: vec![0.0; 4 * n],
+        ri: vec![0.0; n],
+        memory,
+        disk,
+    };
+    let settings = DriverSettings {
+        method,
+        rtol: scn.integrator.rtol,
+        atol: scn.integrator.atol,
+        max_step: Some(scn.integrator.max_step),
+        initial_step: None,
+        max_steps: scn.integrator.max_steps,
+        record_interval: dt,
+        blow_up: f64::INFINITY,
+    };
+    let mut progress = cfg
+        .progress
+        .then(|| ProgressProbe(Progress::new("microgrid", t_end), 0.0));
+    let outcome = {
+        let mut probes: Vec<&mut dyn Probe<SecondaryLoop>> = vec![&mut meter];
+        if let Some(p) = progress.as_mut() {
+            probes.push(p);
+        }
+        drive(
+            &mut sys,
+            0.0,
+            &y0,
+            t_end,
+            &settings,
+            &mut probes,
+            cfg.stop.as_deref(),
+        )
+    };
+    let MgMeter {
+        mut memory,
+        mut disk,
+        ..
+    } = meter;
+    let outcome = match outcome {
+        Ok(o) => o,
+        Err(e) => {
+            for d in &mut disk {
+                let _ = d.finish();
             }
-            for i in 0..n {
-                let v = ys[STATES_PER_DG * i + 1];
-                let il = ys[STATES_PER_DG * i];
-                row[i] = v;
-                row[n + i] = il;
-                row[2 * n + i] = ys[bb + i];
-                mrow[1 + i] = v - v_ref;
-                ri[i] = r_vir[i] * il;
-            }
-            mrow[0] = row[..n].iter().sum::<f64>() / n as f64 - v_ref;
-            mrow[n + 1] = sharing_error(&ri);
-            // Secondary-layer internals: ϑ_i, ρ̂_i, the compensator's local
-            // error w_i and its output γ̂_i (0 for the conventional layer).
-            let beta = secondary.beta(t);
-            for i in 0..n {
-                let s_i = sharing_term(&nbrs[i], |k| ri[k], i);
-                let w = (row[i] - v_ref) - s_i;
-                srow[i] = ys[bt + i];
-                srow[n + i] = ys[br + i];
-                srow[2 * n + i] = if proposed { w } else { 0.0 };
-                srow[3 * n + i] = if proposed {
-                    let mut g = [w];
-                    paboc_controller::compensate(&mut g, beta, ys[br + i])
-                        .map_or(f64::INFINITY.copysign(w), |_| g[0])
-                } else {
-                    0.0
-                };
-            }
-            let mut rec = |ch: usize, vals: &[f64]| -> Result<(), SimError> {
-                memory.record(ch, t, vals)?;
-                for d in &mut disk {
-                    d.record(ch, t, vals)?;
-                }
-                Ok(())
-            };
-            if let Err(e) = rec(0, &row)
-                .and_then(|()| rec(1, &mrow))
-                .and_then(|()| rec(2, &srow))
-            {
-                failure = Some(e);
-                return ControlFlow::Break(());
-            }
-            last_t = t;
-            ControlFlow::Continue(())
-        })?;
-        stats += outcome.stats;
-        steps_left = steps_left.saturating_sub(outcome.stats.steps);
-        if let Some(e) = failure.take() {
             return Err(e);
         }
-        status = RunStatus::from_integrator(outcome.status, outcome.t);
-        if status != RunStatus::Completed {
-            break;
-        }
-        y = outcome.y;
-        a = b;
-    }
+    };
+    let (status, stats, segments, last_t) = (
+        outcome.status,
+        outcome.stats,
+        outcome.segments,
+        outcome.t_reached,
+    );
     memory.finish()?;
     for d in &mut disk {
         d.finish()?;
@@ -818,7 +803,7 @@ pub fn run_microgrid(scn: &MicrogridScenario, cfg: &MgRunConfig) -> Result<MgRes
         attacked: scn.attacks_enabled && !scn.attacks.is_empty(),
         status,
         t_end,
-        t_reached: if last_t.is_finite() { last_t } else { 0.0 },
+        t_reached: last_t,
         integrator: MgIntegratorSummary {
             method: method.name().to_owned(),
             rtol: scn.integrator.rtol,
@@ -840,6 +825,69 @@ pub fn run_microgrid(scn: &MicrogridScenario, cfg: &MgRunConfig) -> Result<MgRes
         write_json_atomic(dir.join("summary.json"), &v)?;
     }
     Ok(MgResult { summary, memory })
+}
+
+/// The microgrid's measures at record times, written to memory and disk.
+struct MgMeter {
+    n: usize,
+    bb: usize,
+    bt: usize,
+    br: usize,
+    r_vir: Vec<f64>,
+    v_ref: f64,
+    nbrs: Vec<Vec<(usize, f64)>>,
+    secondary: SecondarySettings,
+    proposed: bool,
+    row: Vec<f64>,
+    mrow: Vec<f64>,
+    srow: Vec<f64>,
+    ri: Vec<f64>,
+    memory: MemoryRecorder,
+    disk: Vec<Box<dyn Recorder>>,
+}
+
+impl Probe<SecondaryLoop> for MgMeter {
+    fn record(&mut self, _model: &SecondaryLoop, t: f64, ys: &[f64]) -> Result<Control, SimError> {
+        let n = self.n;
+        let (row, mrow, srow, ri) = (&mut self.row, &mut self.mrow, &mut self.srow, &mut self.ri);
+        for i in 0..n {
+            let v = ys[STATES_PER_DG * i + 1];
+            let il = ys[STATES_PER_DG * i];
+            row[i] = v;
+            row[n + i] = il;
+            row[2 * n + i] = ys[self.bb + i];
+            mrow[1 + i] = v - self.v_ref;
+            ri[i] = self.r_vir[i] * il;
+        }
+        #[allow(clippy::cast_precision_loss, reason = "a handful of DGs")]
+        let nf = n as f64;
+        mrow[0] = row[..n].iter().sum::<f64>() / nf - self.v_ref;
+        mrow[n + 1] = sharing_error(ri);
+        // Secondary-layer internals: ϑ_i, ρ̂_i, the compensator's local
+        // error w_i and its output γ̂_i (0 for the conventional layer).
+        let beta = self.secondary.beta(t);
+        for i in 0..n {
+            let s_i = sharing_term(&self.nbrs[i], |k| ri[k], i);
+            let w = (row[i] - self.v_ref) - s_i;
+            srow[i] = ys[self.bt + i];
+            srow[n + i] = ys[self.br + i];
+            srow[2 * n + i] = if self.proposed { w } else { 0.0 };
+            srow[3 * n + i] = if self.proposed {
+                let mut g = [w];
+                paboc_controller::compensate(&mut g, beta, ys[self.br + i])
+                    .map_or(f64::INFINITY.copysign(w), |_| g[0])
+            } else {
+                0.0
+            };
+        }
+        for (ch, vals) in [(0, &*row), (1, &*mrow), (2, &*srow)] {
+            self.memory.record(ch, t, vals)?;
+            for d in &mut self.disk {
+                d.record(ch, t, vals)?;
+            }
+        }
+        Ok(Control::Continue)
+    }
 }
 
 pub use crate::figures::microgrid::write_figures;

@@ -8,13 +8,13 @@
 //! no step straddles a jump of the attack signal.
 //!
 //! A diverging run is a valid result: it stops cleanly at the blow-up bound,
-//! a non-finite state, an exp(ϑ) overflow or a stop request, and every file
-//! keeps what was recorded up to that time.
+//! a non-finite state, an exp(ϑ) overflow, a stall, the precision horizon or
+//! a stop request, and every file keeps what was recorded up to that time
+//! (see [`crate::driver`]).
 
-use std::ops::ControlFlow;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
-use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::atomic::AtomicBool;
 use std::time::Instant;
 
 use paboc_regulator::FollowerDesign;
@@ -22,8 +22,11 @@ use serde::Serialize;
 
 use crate::SimError;
 use crate::closed_loop::{ClosedLoop, Layout};
+use crate::driver::{
+    Control, DriverOutcome, DriverSettings, PrecisionProbe, Probe, StallProbe, drive,
+};
 use crate::hull::HullProjector;
-use crate::integrate::{AutoLu, Method, Options, RosenbrockScheme, Solver, Stats, Status};
+use crate::integrate::{Method, RosenbrockScheme, Stats};
 use crate::metrics::containment_error_output;
 use crate::record::{
     ChannelSpec, CsvMcapRecorder, MemoryRecorder, Progress, Recorder, write_json_atomic,
@@ -52,6 +55,11 @@ pub struct RunConfig {
     pub rtol: Option<f64>,
     /// Absolute tolerance override (default: the scenario's).
     pub atol: Option<f64>,
+    /// Stall floor in simulated s per wall s (default: span/600; 0 disables
+    /// the stop), see [`StallProbe`].
+    pub min_speed: Option<f64>,
+    /// Print run-time warnings (a crawling integrator) to stderr as they happen.
+    pub warn: bool,
 }
 
 impl RunConfig {
@@ -68,76 +76,13 @@ impl RunConfig {
             method: None,
             rtol: None,
             atol: None,
+            min_speed: None,
+            warn: false,
         }
     }
 }
 
-/// Why a run ended.
-#[derive(Debug, Clone, PartialEq, Serialize)]
-#[serde(tag = "kind", rename_all = "snake_case")]
-pub enum RunStatus {
-    /// Reached the end time.
-    Completed,
-    /// Some state exceeded the scenario's blow-up bound.
-    BlowUp {
-        /// The bound.
-        bound: f64,
-        /// Index of the largest state in the layout.
-        state: usize,
-    },
-    /// The state or its derivative became non-finite (e.g. exp(ϑ) overflow).
-    NonFinite {
-        /// What the integrator or the model reported.
-        message: String,
-    },
-    /// Stopped on request (Ctrl-C).
-    Interrupted,
-    /// The step budget was used up.
-    MaxSteps,
-    /// The step size fell below round-off.
-    StepSizeUnderflow {
-        /// The step size.
-        h: f64,
-    },
-}
-
-impl RunStatus {
-    /// The run status for an integrator outcome ending at `t` (the drivers'
-    /// shared mapping; a driver's own stop reasons, such as the blow-up
-    /// bound, come through [`Status::Interrupted`] and are its to supply).
-    pub fn from_integrator<E: std::fmt::Display>(status: Status<E>, t: f64) -> RunStatus {
-        match status {
-            Status::Completed => RunStatus::Completed,
-            Status::Interrupted => RunStatus::Interrupted,
-            Status::NonFinite => RunStatus::NonFinite {
-                message: format!("non-finite state at t = {t}"),
-            },
-            Status::SingularMatrix => RunStatus::NonFinite {
-                message: format!("singular iteration matrix at t = {t}"),
-            },
-            Status::RhsFailed(e) => RunStatus::NonFinite {
-                message: format!("at t = {t}: {e}"),
-            },
-            Status::StepSizeUnderflow { h } => RunStatus::StepSizeUnderflow { h },
-            Status::MaxStepsExceeded => RunStatus::MaxSteps,
-        }
-    }
-
-    /// A one-line human description.
-    #[must_use]
-    pub fn describe(&self) -> String {
-        match self {
-            RunStatus::Completed => "completed".to_owned(),
-            RunStatus::BlowUp { bound, .. } => {
-                format!("stopped: a state exceeded the blow-up bound {bound:e}")
-            }
-            RunStatus::NonFinite { message } => format!("stopped: {message}"),
-            RunStatus::Interrupted => "interrupted".to_owned(),
-            RunStatus::MaxSteps => "stopped: step budget used up".to_owned(),
-            RunStatus::StepSizeUnderflow { h } => format!("stopped: step size {h:e} underflowed"),
-        }
-    }
-}
+pub use crate::driver::RunStatus;
 
 /// Maximum distance and error over a time window.
 #[derive(Debug, Clone, PartialEq, Serialize)]
@@ -176,8 +121,8 @@ pub struct Summary {
     pub scenario: String,
     /// Scenario file.
     pub scenario_file: String,
-    /// Protocol.
-    pub protocol: Protocol,
+    /// Protocol (`None` for a network of user-defined layers).
+    pub protocol: Option<Protocol>,
     /// Why the run ended.
     pub status: RunStatus,
     /// Requested end time.
@@ -203,6 +148,14 @@ pub struct RunResult {
     pub memory: MemoryRecorder,
     /// The layout of the state.
     pub layout: Layout,
+}
+
+impl Summary {
+    /// The protocol's name, or `custom` for a network of user-defined layers.
+    #[must_use]
+    pub fn protocol_name(&self) -> &'static str {
+        self.protocol.map_or("custom", Protocol::as_str)
+    }
 }
 
 impl RunResult {
@@ -258,7 +211,8 @@ fn window_max(mem: &MemoryRecorder, prefix: &str, t0: f64, t1: f64) -> (Option<f
 
 /// Measures e^s_y and the hull distance at record times, and writes rows.
 struct Meter {
-    model: ClosedLoop,
+    memory: MemoryRecorder,
+    disk: Option<Box<dyn Recorder>>,
     hull: HullProjector,
     n: usize,
     m: usize,
@@ -273,15 +227,18 @@ struct Meter {
     metrics_row: Vec<f64>,
     traj_row: Vec<f64>,
     trajectory: bool,
+    cols: Vec<String>,
 }
 
 impl Meter {
-    fn new(model: ClosedLoop, z: usize, trajectory: bool) -> Result<Meter, SimError> {
+    fn new(model: &ClosedLoop, z: usize, trajectory: bool) -> Result<Meter, SimError> {
         let lay = model.layout().clone();
         let (n, m, l) = (lay.n_followers, lay.n_leaders, lay.l);
         let hull = HullProjector::new(z, 2 * m)?;
         let max_m = (0..n).map(|i| model.n_inputs(i)).max().unwrap_or(0);
         let mut meter = Meter {
+            memory: MemoryRecorder::new(),
+            disk: None,
             hull,
             n,
             m,
@@ -296,9 +253,10 @@ impl Meter {
             metrics_row: vec![0.0; 2 * n],
             traj_row: Vec::new(),
             trajectory,
-            model,
+            cols: Vec::new(),
         };
-        meter.traj_row = vec![0.0; meter.trajectory_columns().len()];
+        meter.cols = meter.columns_of(model);
+        meter.traj_row = vec![0.0; meter.cols.len()];
         Ok(meter)
     }
 
@@ -309,7 +267,11 @@ impl Meter {
     }
 
     fn trajectory_columns(&self) -> Vec<String> {
-        let lay = self.model.layout();
+        self.cols.clone()
+    }
+
+    fn columns_of(&self, model: &ClosedLoop) -> Vec<String> {
+        let lay = model.layout();
         let n = self.n;
         let mut c = Vec::new();
         for i in 0..n {
@@ -345,7 +307,7 @@ impl Meter {
             }
         }
         for i in 0..n {
-            for k in 0..self.model.n_inputs(i) {
+            for k in 0..model.n_inputs(i) {
                 c.push(format!("u_{}_{}", i + 1, k + 1));
             }
         }
@@ -363,21 +325,20 @@ impl Meter {
     }
 
     /// Computes outputs, e^s_y and distances at (t, y) into the rows.
-    fn measure(&mut self, t: f64, y: &[f64]) -> Result<(), SimError> {
-        let lay = self.model.layout().clone();
+    fn measure(&mut self, model: &ClosedLoop, t: f64, y: &[f64]) -> Result<(), SimError> {
+        let lay = model.layout();
         let (n, m, z) = (self.n, self.m, self.z);
         for i in 0..n {
-            self.model
-                .output(i, y, &mut self.y_followers[i * z..(i + 1) * z]);
+            model.output(i, y, &mut self.y_followers[i * z..(i + 1) * z]);
         }
-        let r_mat = self.model.exosystem().r();
+        let r_mat = model.exosystem().r();
         for r in 0..m {
             let xr = &y[lay.leader_range(r)];
             for a in 0..z {
                 self.y_leaders[r * z + a] = (0..xr.len()).map(|b| r_mat[(a, b)] * xr[b]).sum();
             }
         }
-        let graph = self.model.graph();
+        let graph = model.graph();
         for i in 0..n {
             containment_error_output(
                 graph.in_neighbours(i),
@@ -400,8 +361,7 @@ impl Meter {
             };
         }
         if self.trajectory {
-            self.model
-                .transmissions(t, y, &mut self.leaders_sent, &mut self.followers_sent)?;
+            model.transmissions(t, y, &mut self.leaders_sent, &mut self.followers_sent)?;
             let mut k = 0;
             let mut push = |row: &mut Vec<f64>, vals: &[f64]| {
                 row[k..k + vals.len()].copy_from_slice(vals);
@@ -414,14 +374,42 @@ impl Meter {
             push(row, &self.y_leaders);
             push(row, &self.esy);
             for i in 0..n {
-                let mi = self.model.n_inputs(i);
-                self.model.control_of(i, t, y, &mut self.u[..mi])?;
+                let mi = model.n_inputs(i);
+                model.control_of(i, t, y, &mut self.u[..mi])?;
                 push(row, &self.u[..mi]);
             }
             push(row, &self.leaders_sent);
             push(row, &self.followers_sent);
         }
         Ok(())
+    }
+}
+
+impl Probe<ClosedLoop> for Meter {
+    fn record(&mut self, model: &ClosedLoop, t: f64, y: &[f64]) -> Result<Control, SimError> {
+        self.measure(model, t, y)?;
+        // A row with a non-finite e^s_y (an overflow in the measure itself) is
+        // not recorded: the run ends before it (NaN distances mark outputs
+        // that are not finite and are never produced from a finite state).
+        if let Some(k) = self.metrics_row[..self.n]
+            .iter()
+            .position(|v| !v.is_finite())
+        {
+            return Ok(Control::Stop(RunStatus::NonFinite {
+                message: format!("e^s_y of follower {} is not finite at t = {t}", k + 1),
+            }));
+        }
+        self.memory.record(0, t, &self.metrics_row)?;
+        if let Some(d) = self.disk.as_mut() {
+            d.record(0, t, &self.metrics_row)?;
+        }
+        if self.trajectory {
+            self.memory.record(1, t, &self.traj_row)?;
+            if let Some(d) = self.disk.as_mut() {
+                d.record(1, t, &self.traj_row)?;
+            }
+        }
+        Ok(Control::Continue)
     }
 }
 
@@ -437,7 +425,8 @@ pub fn method_of(scenario: &Scenario) -> Method {
     }
 }
 
-/// Runs one protocol on a scenario.
+/// Runs one protocol on a scenario: [`simulation`] of the scenario's closed
+/// loop, then [`Simulation::run`].
 ///
 /// # Errors
 /// Invalid set-up (a layer crate rejects the scenario, the output directory
@@ -448,213 +437,526 @@ pub fn run(
     designs: &[FollowerDesign],
     cfg: &RunConfig,
 ) -> Result<RunResult, SimError> {
-    let started = Instant::now();
-    let mut model = ClosedLoop::new(scenario, designs, cfg.protocol)?;
-    let layout = model.layout().clone();
-    let t0 = scenario.simulation.t_start;
+    let model = ClosedLoop::new(scenario, designs, cfg.protocol)?;
+    simulation(scenario, model, cfg).run()
+}
+
+/// A [`Simulation`] of `model` with the scenario's settings (time span,
+/// record interval, integrator, blow-up bound, phases) and `cfg`'s overrides.
+#[must_use]
+pub fn simulation(scenario: &Scenario, model: ClosedLoop, cfg: &RunConfig) -> Simulation {
     let t_end = cfg.t_end.unwrap_or(scenario.simulation.t_end);
-    if !(t_end.is_finite() && t_end > t0) {
-        return Err(SimError::InvalidTime {
-            what: "t_end",
-            value: t_end,
-            requirement: format!("> t_start = {t0}"),
-        });
+    let mut sim = Simulation::new(model, t_end)
+        .name(&scenario.name, &scenario.file)
+        .protocol(cfg.protocol)
+        .start_time(scenario.simulation.t_start)
+        .record_interval(scenario.simulation.record_interval)
+        .method(cfg.method.unwrap_or_else(|| method_of(scenario)))
+        .tolerances(
+            cfg.rtol.unwrap_or(scenario.integrator.rtol),
+            cfg.atol.unwrap_or(scenario.integrator.atol),
+        )
+        .max_steps(scenario.integrator.max_steps)
+        .blow_up(scenario.simulation.blow_up)
+        .phases(scenario.simulation.phases.clone())
+        .trajectory(cfg.trajectory)
+        .progress(cfg.progress);
+    if let Some(h) = scenario.integrator.max_step {
+        sim = sim.max_step(h);
     }
-    let dt = scenario.simulation.record_interval;
-    let blow_up = scenario.simulation.blow_up;
-
-    let mut meter = Meter::new(model.clone(), scenario.output_dim(), cfg.trajectory)?;
-    let mut channels = vec![ChannelSpec::new("metrics", meter.metrics_columns())];
-    if cfg.trajectory {
-        channels.push(ChannelSpec::new("trajectory", meter.trajectory_columns()));
+    if let Some(h) = scenario.integrator.step {
+        sim = sim.initial_step(h);
     }
-    let mut memory = MemoryRecorder::new();
-    memory.start(&channels)?;
-    let mut disk: Vec<Box<dyn Recorder>> = Vec::new();
     if let Some(dir) = &cfg.out_dir {
-        std::fs::create_dir_all(dir).map_err(|e| SimError::Io {
-            path: dir.clone(),
-            message: e.to_string(),
-        })?;
-        // trajectory/metrics CSV and run.mcap from one formatting pass, written on a
-        // background thread so the integration does not wait for the disk.
-        disk.push(Box::new(CsvMcapRecorder::new(dir).background(true)));
+        sim = sim.out_dir(dir);
     }
-    for d in &mut disk {
-        d.start(&channels)?;
+    if let Some(stop) = &cfg.stop {
+        sim = sim.stop_flag(Arc::clone(stop));
+    }
+    // The proposed compensator's boundary layer β(t): when it is thin the
+    // control law becomes a stiff sliding mode; say which setting to raise.
+    let layers: Vec<f64> = scenario.followers.iter().map(|f| f.c_gain).collect();
+    let beta_min = scenario.beta_min;
+    let proposed = cfg.protocol == Protocol::Proposed;
+    let mut stall = StallProbe::new(cfg.min_speed).hint(move |t| {
+        let beta = layers
+            .iter()
+            .map(|&c| paboc_controller::boundary_layer(c, beta_min, t))
+            .fold(f64::INFINITY, f64::min);
+        if proposed && beta < 1e-3 {
+            format!(
+                "the compensator's boundary layer β(t) = {beta:.1e} is thin (a sliding mode): raise gains.beta_min (now {beta_min:e})"
+            )
+        } else {
+            String::new()
+        }
+    });
+    if cfg.warn {
+        stall = stall.on_warning(|m| eprintln!("warning: {m}"));
+    }
+    sim.stall(stall)
+}
+
+/// One simulation of a closed loop, however it was built (a scenario file,
+/// [`ClosedLoop::builder`] with user-defined layers): settings with defaults,
+/// then [`Simulation::run`].
+///
+/// ```
+/// use paboc_sim::closed_loop::ClosedLoop;
+/// use paboc_sim::run::Simulation;
+/// use paboc_sim::scenario::{Protocol, Scenario};
+///
+/// let scenario = Scenario::paper();
+/// let model = ClosedLoop::from_scenario(&scenario, Protocol::Proposed)?;
+/// let result = Simulation::new(model, 2.0).record_interval(0.1).run()?;
+/// assert_eq!(result.memory.channel("metrics").map(|c| c.t.len()), Some(21));
+/// # Ok::<(), paboc_sim::SimError>(())
+/// ```
+pub struct Simulation {
+    model: ClosedLoop,
+    name: String,
+    file: String,
+    protocol: Option<Protocol>,
+    t0: f64,
+    t_end: f64,
+    record_interval: f64,
+    method: Method,
+    rtol: f64,
+    atol: f64,
+    max_step: Option<f64>,
+    initial_step: Option<f64>,
+    max_steps: u64,
+    blow_up: f64,
+    phases: Vec<[f64; 2]>,
+    out_dir: Option<PathBuf>,
+    trajectory: bool,
+    progress: bool,
+    stop: Option<Arc<AtomicBool>>,
+    stall: Option<StallProbe>,
+    precision: Option<PrecisionProbe>,
+    extra: Vec<Box<dyn Probe<ClosedLoop> + Send>>,
+}
+
+impl std::fmt::Debug for Simulation {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Simulation")
+            .field("name", &self.name)
+            .field("t0", &self.t0)
+            .field("t_end", &self.t_end)
+            .field("record_interval", &self.record_interval)
+            .field("method", &self.method)
+            .field("probes", &self.extra.len())
+            .finish_non_exhaustive()
+    }
+}
+
+impl Simulation {
+    /// `model` from t = 0 to `t_end`, recorded every 0.01 s, ROS34PW2 at
+    /// rtol 1e-6 / atol 1e-9, 5·10⁷ steps at most, blow-up bound 1e12, the
+    /// trajectory channel on, in memory only.
+    #[must_use]
+    pub fn new(model: ClosedLoop, t_end: f64) -> Simulation {
+        Simulation {
+            model,
+            name: "custom".to_owned(),
+            file: String::new(),
+            protocol: None,
+            t0: 0.0,
+            t_end,
+            record_interval: 0.01,
+            method: Method::Rosenbrock(RosenbrockScheme::Ros34pw2),
+            rtol: 1e-6,
+            atol: 1e-9,
+            max_step: None,
+            initial_step: None,
+            max_steps: 50_000_000,
+            blow_up: 1e12,
+            phases: Vec::new(),
+            out_dir: None,
+            trajectory: true,
+            progress: false,
+            stop: None,
+            stall: None,
+            precision: Some(PrecisionProbe::default()),
+            extra: Vec::new(),
+        }
     }
 
-    // Segments between attack switching times.
-    let mut cuts: Vec<f64> = Vec::new();
-    let mut at = t0;
-    while let Some(b) = model.next_breakpoint(at).filter(|&b| b < t_end) {
-        cuts.push(b);
-        at = b;
-    }
-    cuts.push(t_end);
-    let method = cfg.method.unwrap_or_else(|| method_of(scenario));
-    let rtol = cfg.rtol.unwrap_or(scenario.integrator.rtol);
-    let atol = cfg.atol.unwrap_or(scenario.integrator.atol);
-    let mut progress = if cfg.progress {
-        Some(Progress::new(
-            format!("{} run", cfg.protocol.as_str()),
-            t_end - t0,
-        ))
-    } else {
-        None
-    };
-
-    let mut stats = Stats::default();
-    let mut y = model.initial_state().to_vec();
-    let mut a = t0;
-    let mut last_t = f64::NEG_INFINITY;
-    let mut status = RunStatus::Completed;
-    let mut failure: Option<SimError> = None;
-    let mut segments = 0;
-    let mut steps_left = scenario.integrator.max_steps;
-    for &b in &cuts {
-        segments += 1;
-        model.begin_segment(a, b);
-        let mut opts = Options::builder()
-            .rtol(rtol)
-            .atol(atol)
-            .max_steps(steps_left.max(1))
-            .record_interval(dt);
-        if let Some(h) = scenario.integrator.max_step {
-            opts = opts.h_max(h);
-        }
-        if let (Some(h), false) = (
-            scenario.integrator.step,
-            matches!(method, Method::Rk4 { .. }),
-        ) {
-            opts = opts.h0(h.min(b - a));
-        }
-        let opts = opts.build()?;
-        // Dense LU for small loops, faer's sparse LU on the Jacobian pattern for large ones.
-        let mut solver =
-            Solver::with_linear_solver(method, layout.dim, &opts, AutoLu::for_dim(layout.dim))?;
-        let mut stop_reason: Option<RunStatus> = None;
-        let outcome = solver.run(&mut model, a, b, &y, |t, ys| {
-            // Segment boundaries are recorded once.
-            if t <= last_t + 1e-9 * dt {
-                return ControlFlow::Continue(());
-            }
-            if let Some((k, _)) = ys
-                .iter()
-                .enumerate()
-                .find(|(_, v)| !v.is_finite() || v.abs() > blow_up)
-            {
-                stop_reason = Some(RunStatus::BlowUp {
-                    bound: blow_up,
-                    state: k,
-                });
-            }
-            if let Err(e) = meter.measure(t, ys) {
-                failure = Some(e);
-                return ControlFlow::Break(());
-            }
-            let mut rec = |ch: usize, vals: &[f64]| -> Result<(), SimError> {
-                memory.record(ch, t, vals)?;
-                for d in &mut disk {
-                    d.record(ch, t, vals)?;
-                }
-                Ok(())
-            };
-            let r = rec(0, &meter.metrics_row).and_then(|()| {
-                if cfg.trajectory {
-                    rec(1, &meter.traj_row)
-                } else {
-                    Ok(())
-                }
-            });
-            if let Err(e) = r {
-                failure = Some(e);
-                return ControlFlow::Break(());
-            }
-            last_t = t;
-            if let Some(p) = progress.as_mut() {
-                p.update(t - t0);
-            }
-            if stop_reason.is_some() {
-                return ControlFlow::Break(());
-            }
-            if cfg.stop.as_ref().is_some_and(|s| s.load(Ordering::Relaxed)) {
-                stop_reason = Some(RunStatus::Interrupted);
-                return ControlFlow::Break(());
-            }
-            ControlFlow::Continue(())
-        })?;
-        stats += outcome.stats;
-        steps_left = steps_left.saturating_sub(outcome.stats.steps);
-        if let Some(e) = failure.take() {
-            for d in &mut disk {
-                let _ = d.finish();
-            }
-            return Err(e);
-        }
-        match RunStatus::from_integrator(outcome.status, outcome.t) {
-            RunStatus::Completed => {}
-            RunStatus::Interrupted => status = stop_reason.unwrap_or(RunStatus::Interrupted),
-            other => status = other,
-        }
-        if status != RunStatus::Completed {
-            break;
-        }
-        y = outcome.y;
-        a = b;
-    }
-    if let Some(p) = progress.as_mut() {
-        p.finish();
-    }
-    memory.finish()?;
-    for d in &mut disk {
-        d.finish()?;
+    /// The name and source file written to the summary.
+    #[must_use]
+    pub fn name(mut self, name: &str, file: &str) -> Simulation {
+        name.clone_into(&mut self.name);
+        file.clone_into(&mut self.file);
+        self
     }
 
-    let mut phases: Vec<PhaseSummary> = scenario
-        .simulation
-        .phases
-        .iter()
-        .map(|&[p0, p1]| phase(&memory, p0, p1))
-        .collect();
-    phases.push(phase(&memory, t0, t_end));
-    let final_dist = memory
-        .channel("metrics")
-        .map(|ch| {
-            (1..=layout.n_followers)
-                .filter_map(|i| {
-                    ch.column(&format!("dist_{i}"))
-                        .and_then(|c| c.last().copied())
-                })
-                .collect()
-        })
-        .unwrap_or_default();
-    let summary = Summary {
-        scenario: scenario.name.clone(),
-        scenario_file: scenario.file.clone(),
-        protocol: cfg.protocol,
-        status,
-        t_end,
-        t_reached: if last_t.is_finite() { last_t } else { t0 },
-        integrator: IntegratorSummary {
-            method: method.name().to_owned(),
+    /// The protocol the closed loop implements, for the summary (`None`
+    /// for networks of user-defined layers).
+    #[must_use]
+    pub fn protocol(mut self, protocol: Protocol) -> Simulation {
+        self.protocol = Some(protocol);
+        self
+    }
+
+    /// Start time t₀ (the model's initial state is taken at t₀).
+    #[must_use]
+    pub fn start_time(mut self, t0: f64) -> Simulation {
+        self.t0 = t0;
+        self
+    }
+
+    /// Rows are recorded at t₀ + kΔ and at the end time.
+    #[must_use]
+    pub fn record_interval(mut self, dt: f64) -> Simulation {
+        self.record_interval = dt;
+        self
+    }
+
+    /// Integration method.
+    #[must_use]
+    pub fn method(mut self, method: Method) -> Simulation {
+        self.method = method;
+        self
+    }
+
+    /// Relative and absolute tolerances of the adaptive methods.
+    #[must_use]
+    pub fn tolerances(mut self, rtol: f64, atol: f64) -> Simulation {
+        self.rtol = rtol;
+        self.atol = atol;
+        self
+    }
+
+    /// Largest step size.
+    #[must_use]
+    pub fn max_step(mut self, h: f64) -> Simulation {
+        self.max_step = Some(h);
+        self
+    }
+
+    /// First step size of the adaptive methods (RK4's step is in its [`Method`]).
+    #[must_use]
+    pub fn initial_step(mut self, h: f64) -> Simulation {
+        self.initial_step = Some(h);
+        self
+    }
+
+    /// Step budget of the whole run.
+    #[must_use]
+    pub fn max_steps(mut self, n: u64) -> Simulation {
+        self.max_steps = n;
+        self
+    }
+
+    /// The run stops (status `blow_up`) when a state's magnitude exceeds this.
+    #[must_use]
+    pub fn blow_up(mut self, bound: f64) -> Simulation {
+        self.blow_up = bound;
+        self
+    }
+
+    /// Time windows [t₀, t₁] whose maxima the summary reports (the whole
+    /// run is always added last).
+    #[must_use]
+    pub fn phases(mut self, phases: Vec<[f64; 2]>) -> Simulation {
+        self.phases = phases;
+        self
+    }
+
+    /// Also write `metrics.csv`, `trajectory.csv`, `run.mcap` and
+    /// `summary.json` to this directory.
+    #[must_use]
+    pub fn out_dir(mut self, dir: impl Into<PathBuf>) -> Simulation {
+        self.out_dir = Some(dir.into());
+        self
+    }
+
+    /// Record the full trajectory channel (default on).
+    #[must_use]
+    pub fn trajectory(mut self, on: bool) -> Simulation {
+        self.trajectory = on;
+        self
+    }
+
+    /// A progress line on stderr (only on a terminal, only after 1 s).
+    #[must_use]
+    pub fn progress(mut self, on: bool) -> Simulation {
+        self.progress = on;
+        self
+    }
+
+    /// Set from another thread (e.g. a signal handler) to stop the run cleanly.
+    #[must_use]
+    pub fn stop_flag(mut self, stop: Arc<AtomicBool>) -> Simulation {
+        self.stop = Some(stop);
+        self
+    }
+
+    /// The stall detector (default: [`StallProbe::default`], a floor of
+    /// span/600 simulated s per wall s).
+    #[must_use]
+    pub fn stall(mut self, probe: StallProbe) -> Simulation {
+        self.stall = Some(probe);
+        self
+    }
+
+    /// The precision-horizon check (default on, threshold 10⁻³ of the hull
+    /// radius; `None` disables it).
+    #[must_use]
+    pub fn precision(mut self, probe: Option<PrecisionProbe>) -> Simulation {
+        self.precision = probe;
+        self
+    }
+
+    /// A probe of your own, run after the built-in ones at every record
+    /// time and step.
+    #[must_use]
+    pub fn probe(mut self, probe: impl Probe<ClosedLoop> + Send + 'static) -> Simulation {
+        self.extra.push(Box::new(probe));
+        self
+    }
+
+    /// Integrates, measures and records.
+    ///
+    /// # Errors
+    /// Invalid settings ([`SimError::InvalidTime`]: an end time not after the
+    /// start, a record interval that is not positive), an unwritable output
+    /// directory, a model error. A run that diverges is not an error: see
+    /// the summary's status.
+    #[allow(clippy::too_many_lines, reason = "one linear driver loop")]
+    pub fn run(self) -> Result<RunResult, SimError> {
+        let started = Instant::now();
+        let Simulation {
+            mut model,
+            name,
+            file,
+            protocol,
+            t0,
+            t_end,
+            record_interval: dt,
+            method,
             rtol,
             atol,
-            stats,
-            segments,
-        },
-        wall_time_s: started.elapsed().as_secs_f64(),
-        phases,
-        final_dist,
-    };
-    if let Some(dir) = &cfg.out_dir {
-        write_summary(dir, &summary)?;
+            max_step,
+            initial_step,
+            max_steps,
+            blow_up,
+            phases,
+            out_dir,
+            trajectory,
+            progress,
+            stop,
+            stall,
+            precision,
+            mut extra,
+        } = self;
+        if !(t_end.is_finite() && t_end > t0) {
+            return Err(SimError::InvalidTime {
+                what: "t_end",
+                value: t_end,
+                requirement: format!("> t_start = {t0}"),
+            });
+        }
+        if !(dt.is_finite() && dt > 0.0) {
+            return Err(SimError::InvalidTime {
+                what: "record_interval",
+                value: dt,
+                requirement: "finite and > 0".to_owned(),
+            });
+        }
+        if let Method::Rk4 { step } = method {
+            // A fixed step that cannot reach the end within the step budget
+            // (e.g. 1e-300) would only spin: refuse it up front.
+            #[allow(clippy::cast_precision_loss, reason = "a bound")]
+            let budget = max_steps as f64;
+            if !(step.is_finite() && step > 0.0 && (t_end - t0) / step <= budget) {
+                return Err(SimError::InvalidTime {
+                    what: "integrator.step",
+                    value: step,
+                    requirement: format!(
+                        "> 0 and ≥ (t_end − t_start)/max_steps = {:e} (the fixed step must reach t_end within the step budget)",
+                        (t_end - t0) / budget
+                    ),
+                });
+            }
+        }
+        let layout = model.layout().clone();
+        let z = model.output_dim();
+        let mut meter = Meter::new(&model, z, trajectory)?;
+        let mut channels = vec![ChannelSpec::new("metrics", meter.metrics_columns())];
+        if trajectory {
+            channels.push(ChannelSpec::new("trajectory", meter.trajectory_columns()));
+        }
+        check_output_size(out_dir.as_deref(), &channels, t_end - t0, dt)?;
+        meter.memory.start(&channels)?;
+        if let Some(dir) = &out_dir {
+            std::fs::create_dir_all(dir).map_err(|e| SimError::Io {
+                path: dir.clone(),
+                message: e.to_string(),
+            })?;
+            // trajectory/metrics CSV and run.mcap from one formatting pass, written on a
+            // background thread so the integration does not wait for the disk.
+            let mut disk = CsvMcapRecorder::new(dir).background(true);
+            disk.start(&channels)?;
+            meter.disk = Some(Box::new(disk));
+        }
+        let mut progress = progress.then(|| {
+            ProgressProbe(
+                Progress::new(
+                    match protocol {
+                        Some(p) => format!("{} run", p.as_str()),
+                        None => format!("{name} run"),
+                    },
+                    t_end - t0,
+                ),
+                t0,
+            )
+        });
+        let mut stall = stall.unwrap_or_default();
+        let mut precision = precision;
+        let settings = DriverSettings {
+            method,
+            rtol,
+            atol,
+            max_step,
+            initial_step,
+            max_steps,
+            record_interval: dt,
+            blow_up,
+        };
+        let y0 = model.initial_state().to_vec();
+        let outcome = {
+            let mut probes: Vec<&mut dyn Probe<ClosedLoop>> = vec![&mut meter];
+            if let Some(p) = progress.as_mut() {
+                probes.push(p);
+            }
+            probes.push(&mut stall);
+            if let Some(p) = precision.as_mut() {
+                probes.push(p);
+            }
+            for p in &mut extra {
+                probes.push(p.as_mut());
+            }
+            drive(
+                &mut model,
+                t0,
+                &y0,
+                t_end,
+                &settings,
+                &mut probes,
+                stop.as_deref(),
+            )
+        };
+        let outcome = match outcome {
+            Ok(o) => o,
+            Err(e) => {
+                // Keep what was recorded: close the files before reporting.
+                if let Some(d) = meter.disk.as_mut() {
+                    let _ = d.finish();
+                }
+                return Err(e);
+            }
+        };
+        let Meter {
+            mut memory, disk, ..
+        } = meter;
+        memory.finish()?;
+        if let Some(mut d) = disk {
+            d.finish()?;
+        }
+
+        let mut phases: Vec<PhaseSummary> = phases
+            .iter()
+            .map(|&[p0, p1]| phase(&memory, p0, p1))
+            .collect();
+        phases.push(phase(&memory, t0, t_end));
+        let final_dist = memory
+            .channel("metrics")
+            .map(|ch| {
+                (1..=layout.n_followers)
+                    .filter_map(|i| {
+                        ch.column(&format!("dist_{i}"))
+                            .and_then(|c| c.last().copied())
+                    })
+                    .collect()
+            })
+            .unwrap_or_default();
+        let summary = Summary {
+            scenario: name,
+            scenario_file: file,
+            protocol,
+            status: outcome.status,
+            t_end,
+            t_reached: outcome.t_reached,
+            integrator: IntegratorSummary {
+                method: method.name().to_owned(),
+                rtol,
+                atol,
+                stats: outcome.stats,
+                segments: outcome.segments,
+            },
+            wall_time_s: started.elapsed().as_secs_f64(),
+            phases,
+            final_dist,
+        };
+        if let Some(dir) = &out_dir {
+            write_summary(dir, &summary)?;
+        }
+        Ok(RunResult {
+            summary,
+            memory,
+            layout,
+        })
     }
-    Ok(RunResult {
-        summary,
-        memory,
-        layout,
-    })
+}
+
+/// Refuses a run whose records would not fit: rows × columns × ~24 bytes
+/// per value (CSV text and the MCAP copy) against the free space of `dir`
+/// (when writing files), and any run of more than 10⁹ rows (the in-memory
+/// channels alone would not fit).
+fn check_output_size(
+    dir: Option<&Path>,
+    channels: &[ChannelSpec],
+    span: f64,
+    dt: f64,
+) -> Result<(), SimError> {
+    let rows = (span / dt).ceil() + 1.0;
+    let cols: usize = channels.iter().map(|c| c.columns.len() + 1).sum();
+    #[allow(clippy::cast_precision_loss, reason = "an estimate")]
+    let bytes = rows * cols as f64 * 24.0;
+    let too_many_rows = rows > 1e9;
+    let free = dir.and_then(crate::record::free_space);
+    #[allow(clippy::cast_precision_loss, reason = "an estimate")]
+    let short = free.is_some_and(|f| bytes > f as f64);
+    if too_many_rows || short {
+        return Err(SimError::Io {
+            path: dir.map_or_else(|| PathBuf::from("(memory)"), Path::to_path_buf),
+            message: format!(
+                "the run would record {rows:.3e} rows of {cols} values (about {:.3e} bytes){}; raise the record interval ({dt:e} s) or shorten the run",
+                bytes,
+                free.map_or(String::new(), |f| format!(", but only {f} bytes are free"))
+            ),
+        });
+    }
+    Ok(())
+}
+
+/// Forwards the simulated time to the progress line.
+pub(crate) struct ProgressProbe(pub(crate) Progress, pub(crate) f64);
+
+impl<M> Probe<M> for ProgressProbe {
+    fn start(&mut self, _model: &M, t0: f64, _y0: &[f64]) -> Result<(), SimError> {
+        self.1 = t0;
+        Ok(())
+    }
+    fn record(&mut self, _model: &M, t: f64, _y: &[f64]) -> Result<Control, SimError> {
+        self.0.update(t - self.1);
+        Ok(Control::Continue)
+    }
+    fn finish(&mut self, _model: &M, _outcome: &DriverOutcome) -> Result<(), SimError> {
+        self.0.finish();
+        Ok(())
+    }
 }
 
 fn phase(memory: &MemoryRecorder, t0: f64, t1: f64) -> PhaseSummary {

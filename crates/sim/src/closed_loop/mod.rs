@@ -447,6 +447,17 @@ impl ClosedLoop {
 impl OdeSystem for ClosedLoop {
     type Error = SimError;
 
+    fn next_breakpoint(&self, t: f64) -> Option<f64> {
+        ClosedLoop::next_breakpoint(self, t)
+    }
+
+    /// Attacks are evaluated at their left limit at the segment's end (the
+    /// next breakpoint), so no evaluation inside the segment sees the jump.
+    fn begin_segment(&mut self, t: f64, _y: &[f64]) {
+        let cap = ClosedLoop::next_breakpoint(self, t).map_or(f64::INFINITY, f64::next_down);
+        self.set_attack_time_cap(cap);
+    }
+
     fn dim(&self) -> usize {
         self.layout.dim
     }

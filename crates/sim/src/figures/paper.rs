@@ -125,8 +125,8 @@ pub fn run_figures(
     dir: &Path,
 ) -> Result<Vec<PathBuf>, SimError> {
     let mut out = vec![topology_figure(scenario, dir)?];
-    let protocol = run.summary.protocol;
-    let p = protocol.as_str();
+    let protocol = run.summary.protocol.unwrap_or(Protocol::Proposed);
+    let p = run.summary.protocol_name();
     let dash = protocol_dash(protocol);
     let n = scenario.n_followers();
     let z = scenario.output_dim();

@@ -357,3 +357,11 @@ pub(crate) fn fmt_f64(v: f64) -> String {
 
 #[cfg(test)]
 mod tests;
+
+/// Bytes available to an unprivileged writer on the file system holding
+/// `dir` (`None` when it cannot be queried).
+#[must_use]
+pub fn free_space(dir: &std::path::Path) -> Option<u64> {
+    let st = rustix::fs::statvfs(dir).ok()?;
+    Some(st.f_bavail.saturating_mul(st.f_frsize))
+}

@@ -1,10 +1,11 @@
 //! Tests of the integrators: closed-form problems, observed orders, dense output, stiffness,
 //! non-smooth right-hand sides, clean stops and the coloured finite-difference Jacobian.
 
-use super::*;
+use paboc_ode::*;
 use proptest::prelude::*;
 use proptest::test_runner::{FileFailurePersistence, RngSeed};
 use std::convert::Infallible;
+use std::ops::ControlFlow;
 
 const ROS34: Method = Method::Rosenbrock(RosenbrockScheme::Ros34pw2);
 const RODAS4: Method = Method::Rosenbrock(RosenbrockScheme::Rodas4);
