@@ -72,6 +72,17 @@ fn mat_vec2(a: &DMatrix<f64>, x: &[f64], b: &DMatrix<f64>, z: &[f64], out: &mut 
 
 /// The compensator's smoothing term β(t) = max(exp(−c·t²), β_min) (β_min = 0:
 /// the paper's literal law, which tends to a sign function as t grows).
+///
+/// # Example
+/// ```
+/// use paboc_controller::boundary_layer;
+///
+/// assert_eq!(boundary_layer(0.1, 0.0, 0.0), 1.0);
+/// assert!((boundary_layer(0.1, 0.0, 10.0) - (-10f64).exp()).abs() < 1e-18);
+/// // The paper's β(20 s) ≈ 4e-18; a floor β_min keeps a boundary layer.
+/// assert!(boundary_layer(0.1, 0.0, 20.0) < 5e-18);
+/// assert_eq!(boundary_layer(0.1, 1e-3, 20.0), 1e-3);
+/// ```
 #[must_use]
 #[inline]
 pub fn boundary_layer(c: f64, beta_min: f64, t: f64) -> f64 {
@@ -114,14 +125,18 @@ pub fn compensate(v: &mut [f64], beta: f64, rho_hat: f64) -> Result<f64, Control
 /// uᵢ(t, xᵢ, ζᵢ, ρ̂ᵢ) and the rate of its adaptive state ρ̂ᵢ.
 pub trait FollowerController {
     /// Plant state dimension nᵢ.
+    /// See the examples on [`StandardController::new`] and [`ResilientController::builder`].
     fn state_dim(&self) -> usize;
     /// Plant input dimension mᵢ.
+    /// See the examples on [`StandardController::new`] and [`ResilientController::builder`].
     fn input_dim(&self) -> usize;
     /// Observer (exosystem) dimension l.
+    /// See the examples on [`StandardController::new`] and [`ResilientController::builder`].
     fn observer_dim(&self) -> usize;
 
     /// Writes uᵢ into `u_out` (length mᵢ) and returns ρ̂̇ᵢ (0 for a controller
     /// without adaptation). Allocation-free; needs no scratch.
+    /// See the examples on [`StandardController::new`] and [`ResilientController::builder`].
     ///
     /// # Errors
     /// [`ControllerError::DimensionMismatch`], [`ControllerError::NonFinite`]
@@ -142,6 +157,7 @@ pub trait FollowerController {
     /// ρ̂̇ᵢ ≥ 0 depends only on the sampled xᵢ, ζᵢ, this is the exact update
     /// for signals held over the sample; against the continuous law with
     /// continuously measured signals its error is O(dt) per unit time.
+    /// See the example on [`ResilientController::builder`] and the crate-level example.
     ///
     /// # Errors
     /// [`ControllerError::InvalidParameter`] if `dt` is not ≥ 0 and finite, and
@@ -191,6 +207,29 @@ impl StandardController {
     /// # Errors
     /// [`ControllerError::Empty`], [`ControllerError::Shape`] (H's rows must
     /// equal K's), [`ControllerError::NonFiniteMatrix`].
+    ///
+    /// # Example
+    /// ```
+    /// use nalgebra::DMatrix;
+    /// use paboc_controller::{FollowerController, StandardController};
+    ///
+    /// let k = DMatrix::from_row_slice(2, 2, &[-1.0, 0.0, 0.0, -2.0]);
+    /// let h = DMatrix::from_row_slice(2, 1, &[1.0, 2.0]);
+    /// let ctl = StandardController::new(k.clone(), h.clone())?;
+    /// assert_eq!((ctl.k(), ctl.h()), (&k, &h));
+    /// assert_eq!((ctl.state_dim(), ctl.input_dim(), ctl.observer_dim()), (2, 2, 1));
+    /// // u = Kx + Hζ; no adaptive state, so ρ̂̇ = 0.
+    /// let mut u = [0.0; 2];
+    /// assert_eq!(ctl.control(0.0, &[1.0, 1.0], &[0.5], 0.0, &mut u)?, 0.0);
+    /// assert_eq!(u, [-0.5, -1.0]);
+    /// let mut rho_hat = 0.0;
+    /// ctl.step(0.0, 1e-3, &[1.0, 1.0], &[0.5], &mut rho_hat, &mut u)?;
+    /// assert_eq!((rho_hat, u), (0.0, [-0.5, -1.0]));
+    /// // Shapes are checked: H needs as many rows as K.
+    /// assert!(StandardController::new(k, DMatrix::zeros(3, 1)).is_err());
+    /// assert!(ctl.control(0.0, &[1.0], &[0.5], 0.0, &mut u).is_err());
+    /// # Ok::<(), paboc_controller::ControllerError>(())
+    /// ```
     pub fn new(k: DMatrix<f64>, h: DMatrix<f64>) -> Result<Self, ControllerError> {
         for (name, m) in [("K", &k), ("H", &h)] {
             if m.nrows() == 0 || m.ncols() == 0 {
@@ -206,12 +245,12 @@ impl StandardController {
         Ok(Self { k, h })
     }
 
-    /// K.
+    /// K. See the example on [`StandardController::new`].
     #[must_use]
     pub fn k(&self) -> &DMatrix<f64> {
         &self.k
     }
-    /// H.
+    /// H. See the example on [`StandardController::new`].
     #[must_use]
     pub fn h(&self) -> &DMatrix<f64> {
         &self.h
@@ -293,18 +332,21 @@ pub struct ResilientControllerBuilder {
 
 impl ResilientControllerBuilder {
     /// Sets the adaptation gain αᵢ (> 0).
+    /// See the example on [`ResilientController::builder`].
     #[must_use]
     pub fn alpha(mut self, alpha: f64) -> Self {
         self.alpha = alpha;
         self
     }
     /// Sets the smoothing rate cᵢ of β(t) = exp(−cᵢt²) (> 0).
+    /// See the example on [`ResilientController::builder`].
     #[must_use]
     pub fn c(mut self, c: f64) -> Self {
         self.c = c;
         self
     }
     /// Sets the boundary-layer floor β_min (≥ 0; 0 is the paper's law).
+    /// See the example on [`ResilientController::builder`].
     #[must_use]
     pub fn beta_min(mut self, beta_min: f64) -> Self {
         self.beta_min = beta_min;
@@ -312,6 +354,7 @@ impl ResilientControllerBuilder {
     }
 
     /// Validates and builds.
+    /// See the example on [`ResilientController::builder`].
     ///
     /// With n = rows of B, m = columns of B, l = columns of Π: K must be m×n,
     /// H m×l, Π n×l, P n×n symmetric (|P_rc − P_cr| ≤ 1e-9·max(1, max|P|))
@@ -398,6 +441,49 @@ impl ResilientController {
     /// Starts a builder from the follower's design matrices: feedback gain K
     /// (m×n), feedforward gain H (m×l), regulator solution Π (n×l), Riccati
     /// solution P (n×n) and input matrix B (n×m).
+    ///
+    /// # Example
+    /// ```
+    /// use nalgebra::DMatrix;
+    /// use paboc_controller::{FollowerController, ResilientController};
+    ///
+    /// // Scalar follower: K = −2, H = 1, Π = 1, P = 2, B = 1.
+    /// let s = |v: f64| DMatrix::from_element(1, 1, v);
+    /// let ctl = ResilientController::builder(s(-2.0), s(1.0), s(1.0), s(2.0), s(1.0))
+    ///     .alpha(0.5)
+    ///     .c(1.0)
+    ///     .beta_min(0.0)
+    ///     .build()?;
+    /// assert_eq!((ctl.k()[(0, 0)], ctl.h()[(0, 0)], ctl.pi()[(0, 0)]), (-2.0, 1.0, 1.0));
+    /// assert_eq!((ctl.p()[(0, 0)], ctl.b()[(0, 0)]), (2.0, 1.0));
+    /// assert_eq!((ctl.alpha(), ctl.c(), ctl.beta_min()), (0.5, 1.0, 0.0));
+    /// assert_eq!((ctl.state_dim(), ctl.input_dim(), ctl.observer_dim()), (1, 1, 1));
+    /// assert_eq!(ctl.beta(0.0), 1.0);
+    /// assert!((ctl.beta(1.0) - (-1f64).exp()).abs() < 1e-16);
+    ///
+    /// // x = 3, ζ = 1: ε = x − Πζ = 2, v = BᵀPε = 4, β(0) = 1, so with ρ̂ = ln 2
+    /// // γ̂ = exp(ρ̂)·v/(|v| + β) = 2·0.8 = 1.6 and ρ̂̇ = α|v| = 2.
+    /// let (x, zeta, rho) = ([3.0], [1.0], 2f64.ln());
+    /// let mut eps = [0.0];
+    /// ctl.tracking_error(&x, &zeta, &mut eps)?;
+    /// assert_eq!(eps, [2.0]);
+    /// let mut g = [0.0];
+    /// assert_eq!(ctl.compensation(0.0, &x, &zeta, rho, &mut g)?, 2.0);
+    /// assert!((g[0] - 1.6).abs() < 1e-15);
+    /// // u = Kx + Hζ − γ̂ = −6 + 1 − 1.6.
+    /// let mut u = [0.0];
+    /// assert_eq!(ctl.control(0.0, &x, &zeta, rho, &mut u)?, 2.0);
+    /// assert!((u[0] + 6.6).abs() < 1e-14);
+    /// // A sampled step holds u and advances ρ̂ by forward Euler: ρ̂ + dt·2.
+    /// let mut rho_hat = rho;
+    /// ctl.step(0.0, 0.01, &x, &zeta, &mut rho_hat, &mut u)?;
+    /// assert!((rho_hat - (rho + 0.02)).abs() < 1e-15);
+    ///
+    /// // P must be symmetric positive definite, α > 0.
+    /// assert!(ResilientController::builder(s(-2.0), s(1.0), s(1.0), s(-2.0), s(1.0)).build().is_err());
+    /// assert!(ResilientController::builder(s(-2.0), s(1.0), s(1.0), s(2.0), s(1.0)).alpha(0.0).build().is_err());
+    /// # Ok::<(), paboc_controller::ControllerError>(())
+    /// ```
     #[must_use]
     pub fn builder(
         k: DMatrix<f64>,
@@ -418,54 +504,62 @@ impl ResilientController {
         }
     }
 
-    /// K.
+    /// K. See the example on [`ResilientController::builder`].
     #[must_use]
     pub fn k(&self) -> &DMatrix<f64> {
         &self.k
     }
-    /// H.
+    /// H. See the example on [`ResilientController::builder`].
     #[must_use]
     pub fn h(&self) -> &DMatrix<f64> {
         &self.h
     }
     /// Π.
+    /// See the example on [`ResilientController::builder`].
     #[must_use]
     pub fn pi(&self) -> &DMatrix<f64> {
         &self.pi
     }
     /// P (symmetrised).
+    /// See the example on [`ResilientController::builder`].
     #[must_use]
     pub fn p(&self) -> &DMatrix<f64> {
         &self.p
     }
     /// B.
+    /// See the example on [`ResilientController::builder`].
     #[must_use]
     pub fn b(&self) -> &DMatrix<f64> {
         &self.b
     }
     /// αᵢ.
+    /// See the example on [`ResilientController::builder`].
     #[must_use]
     pub fn alpha(&self) -> f64 {
         self.alpha
     }
     /// cᵢ.
+    /// See the example on [`ResilientController::builder`].
     #[must_use]
     pub fn c(&self) -> f64 {
         self.c
     }
     /// β_min.
+    /// See the example on [`ResilientController::builder`].
     #[must_use]
     pub fn beta_min(&self) -> f64 {
         self.beta_min
     }
 
     /// The smoothing term β(t) = max(exp(−cᵢt²), β_min).
+    /// See the example on [`ResilientController::builder`].
     #[must_use]
     pub fn beta(&self, t: f64) -> f64 {
         boundary_layer(self.c, self.beta_min, t)
     }
 
     /// Writes the tracking error εᵢ = xᵢ − Πᵢζᵢ into `eps_out` (length n).
+    /// See the example on [`ResilientController::builder`].
     ///
     /// # Errors
     /// [`ControllerError::DimensionMismatch`].
@@ -490,6 +584,7 @@ impl ResilientController {
 
     /// Writes the compensation γ̂ᵢ into `gamma_hat_out` (length m) and returns
     /// ρ̂̇ᵢ = αᵢ‖BᵢᵀPᵢεᵢ‖. Allocation-free, no scratch.
+    /// See the example on [`ResilientController::builder`].
     ///
     /// γ̂ᵢ,k = exp(ρ̂ᵢ)·r_k with r_k = v_k/(‖v‖ + β(t)) ∈ [−1, 1], v = BᵀPε,
     /// formed by [`exp_times`] so it is finite whenever the true value is.

@@ -36,12 +36,14 @@ pub enum StructuralBalance {
 
 impl StructuralBalance {
     /// Whether the follower subgraph is structurally balanced.
+    /// See the example on [`SignedDigraph::structural_balance`].
     #[must_use]
     pub fn is_balanced(&self) -> bool {
         matches!(self, Self::Balanced(_))
     }
 
     /// The bipartition, if balanced.
+    /// See the example on [`SignedDigraph::structural_balance`].
     #[must_use]
     pub fn bipartition(&self) -> Option<&Bipartition> {
         match self {
@@ -51,6 +53,7 @@ impl StructuralBalance {
     }
 
     /// The witness cycle, if unbalanced.
+    /// See the example on [`SignedDigraph::structural_balance`].
     #[must_use]
     pub fn witness(&self) -> Option<&ImbalanceWitness> {
         match self {
@@ -85,12 +88,14 @@ pub struct Bipartition {
 
 impl Bipartition {
     /// σ_i ∈ {+1.0, −1.0} for each follower (0-based index).
+    /// See the example on [`SignedDigraph::structural_balance`].
     #[must_use]
     pub fn signs(&self) -> &[f64] {
         &self.signs
     }
 
     /// σ_i of follower `i` (0-based).
+    /// See the example on [`SignedDigraph::structural_balance`].
     ///
     /// # Panics
     /// If `i >= N`.
@@ -100,6 +105,7 @@ impl Bipartition {
     }
 
     /// The signature matrix Q = diag(σ).
+    /// See the example on [`SignedDigraph::structural_balance`].
     #[must_use]
     pub fn signature(&self) -> DMatrix<f64> {
         DMatrix::from_diagonal(&DVector::from_column_slice(&self.signs))
@@ -107,6 +113,7 @@ impl Bipartition {
 
     /// QXQ computed by sign flips (exact in floating point): entry (i, j)
     /// becomes σ_i σ_j X_ij.
+    /// See the example on [`SignedDigraph::structural_balance`].
     ///
     /// # Panics
     /// If `x` is not N × N.
@@ -118,6 +125,7 @@ impl Bipartition {
     }
 
     /// 0-based indices of the positive side V₁ (σ = +1), increasing.
+    /// See the example on [`SignedDigraph::structural_balance`].
     #[must_use]
     pub fn positive_indices(&self) -> Vec<usize> {
         (0..self.signs.len())
@@ -126,6 +134,7 @@ impl Bipartition {
     }
 
     /// 0-based indices of the negative side V₂ (σ = −1), increasing.
+    /// See the example on [`SignedDigraph::structural_balance`].
     #[must_use]
     pub fn negative_indices(&self) -> Vec<usize> {
         (0..self.signs.len())
@@ -134,12 +143,14 @@ impl Bipartition {
     }
 
     /// The paper's 1-based labels of the positive side (contains follower 1).
+    /// See the example on [`SignedDigraph::structural_balance`].
     #[must_use]
     pub fn positive_side(&self) -> Vec<usize> {
         self.positive_indices().into_iter().map(|i| i + 1).collect()
     }
 
     /// The paper's 1-based labels of the negative side.
+    /// See the example on [`SignedDigraph::structural_balance`].
     #[must_use]
     pub fn negative_side(&self) -> Vec<usize> {
         self.negative_indices().into_iter().map(|i| i + 1).collect()
@@ -147,6 +158,7 @@ impl Bipartition {
 
     /// Connected component (of the underlying undirected follower graph) of
     /// follower `i`, numbered 0.. in order of their lowest-index follower.
+    /// See the example on [`SignedDigraph::structural_balance`].
     ///
     /// # Panics
     /// If `i >= N`.
@@ -156,6 +168,7 @@ impl Bipartition {
     }
 
     /// Number of connected components of the underlying undirected follower graph.
+    /// See the example on [`SignedDigraph::structural_balance`].
     #[must_use]
     pub fn n_components(&self) -> usize {
         self.n_components
@@ -165,6 +178,7 @@ impl Bipartition {
     /// within each component, σ_i·sgn(g_ir) is the same for all followers i
     /// that leader r pins (flip-invariant). This is the equality case
     /// Σ_r |W_ir| = 1 of the corrected Lemma 4; it is a report, not a failure.
+    /// See the example on [`SignedDigraph::structural_balance`].
     ///
     /// # Panics
     /// If `graph` is not the graph this bipartition was computed from (N differs).
@@ -251,12 +265,14 @@ pub struct ImbalanceWitness {
 
 impl ImbalanceWitness {
     /// Π sgn(a) over the cycle's edges (−1 for a genuine witness).
+    /// See the example on [`SignedDigraph::structural_balance`].
     #[must_use]
     pub fn sign_product(&self) -> f64 {
         self.edges.iter().map(|e| e.weight.signum()).product()
     }
 
     /// The paper's 1-based labels of the cycle's vertices.
+    /// See the example on [`SignedDigraph::structural_balance`].
     #[must_use]
     pub fn labels(&self) -> Vec<usize> {
         self.vertices.iter().map(|v| v + 1).collect()
@@ -281,6 +297,54 @@ impl SignedDigraph {
     ///
     /// Two opposite edges i → j, j → i of opposite signs are a negative
     /// 2-cycle. Pinning edges are ignored (see [`Bipartition::pinning_agreement`]).
+    ///
+    /// # Example
+    /// ```
+    /// use paboc_graph::{SignedDigraph, StructuralBalance};
+    ///
+    /// // Chain 1 → 2 → 3 (a_21 = +1, a_32 = −2) and an isolated follower 4.
+    /// let g = SignedDigraph::builder(4, 2)
+    ///     .edge(0, 1, 1.0)
+    ///     .edge(1, 2, -2.0)
+    ///     .pin(0, 0, 1.0)
+    ///     .pin(0, 2, -1.0) // σ₃·sgn(g) = (−1)(−1) = +1 = σ₁·sgn(g): agrees
+    ///     .pin(1, 0, 1.0)
+    ///     .pin(1, 1, -1.0) // σ₂·sgn(g) = −1 ≠ +1: conflicts
+    ///     .pin(1, 3, 1.0)
+    ///     .build()?;
+    /// let sb = g.structural_balance();
+    /// assert!(sb.is_balanced() && sb.witness().is_none());
+    /// let bip = sb.bipartition().unwrap();
+    /// assert_eq!(bip.signs(), &[1.0, 1.0, -1.0, 1.0]);
+    /// assert_eq!(bip.sigma(2), -1.0);
+    /// assert_eq!(bip.positive_indices(), vec![0, 1, 3]);
+    /// assert_eq!(bip.negative_indices(), vec![2]);
+    /// assert_eq!(bip.positive_side(), vec![1, 2, 4]); // 1-based labels
+    /// assert_eq!(bip.negative_side(), vec![3]);
+    /// assert_eq!((bip.n_components(), bip.component(2), bip.component(3)), (2, 0, 1));
+    /// // Lemma 1: Ā = QAQ, both by sign flips and by the product with Q = diag(σ).
+    /// assert_eq!(bip.gauge(&g.adjacency()), g.abs_adjacency());
+    /// let q = bip.signature();
+    /// assert_eq!(&q * g.adjacency() * &q, g.abs_adjacency());
+    /// let agree = bip.pinning_agreement(&g);
+    /// assert!(agree[0].agrees && agree[0].conflict.is_none());
+    /// assert!(!agree[1].agrees && agree[1].conflict.is_some());
+    ///
+    /// // A triangle with one negative edge has sign product −1: unbalanced.
+    /// let t = SignedDigraph::builder(3, 1)
+    ///     .edge(0, 1, 1.0)
+    ///     .edge(1, 2, 1.0)
+    ///     .edge(2, 0, -1.0)
+    ///     .pin(0, 0, 1.0)
+    ///     .build()?;
+    /// let StructuralBalance::Unbalanced(w) = t.structural_balance() else { panic!() };
+    /// assert_eq!(w.sign_product(), -1.0);
+    /// let mut labels = w.labels();
+    /// labels.sort_unstable();
+    /// assert_eq!(labels, vec![1, 2, 3]);
+    /// assert!(t.structural_balance().bipartition().is_none());
+    /// # Ok::<(), paboc_graph::GraphError>(())
+    /// ```
     #[must_use]
     pub fn structural_balance(&self) -> StructuralBalance {
         let n = self.n_followers();

@@ -64,6 +64,8 @@ pub struct SignedDigraphBuilder {
 
 impl SignedDigraphBuilder {
     /// Adds the follower edge j → i with weight a_ij (0-based indices).
+    ///
+    /// See the example on [`SignedDigraph::builder`].
     #[must_use]
     pub fn edge(mut self, from: usize, to: usize, weight: f64) -> Self {
         self.follower_edges.push(FollowerEdge { from, to, weight });
@@ -71,6 +73,8 @@ impl SignedDigraphBuilder {
     }
 
     /// Adds the pinning edge leader r → follower i with gain g_ir (0-based indices).
+    ///
+    /// See the example on [`SignedDigraph::builder`].
     #[must_use]
     pub fn pin(mut self, leader: usize, follower: usize, gain: f64) -> Self {
         self.pinning_edges.push(PinningEdge {
@@ -82,6 +86,8 @@ impl SignedDigraphBuilder {
     }
 
     /// Adds many follower edges.
+    ///
+    /// See the example on [`SignedDigraph::builder`].
     #[must_use]
     pub fn edges(mut self, edges: impl IntoIterator<Item = FollowerEdge>) -> Self {
         self.follower_edges.extend(edges);
@@ -89,13 +95,16 @@ impl SignedDigraphBuilder {
     }
 
     /// Adds many pinning edges.
+    ///
+    /// See the example on [`SignedDigraph::builder`].
     #[must_use]
     pub fn pins(mut self, pins: impl IntoIterator<Item = PinningEdge>) -> Self {
         self.pinning_edges.extend(pins);
         self
     }
 
-    /// Validates and builds the graph.
+    /// Validates and builds the graph. See the example on
+    /// [`SignedDigraph::builder`].
     ///
     /// # Errors
     /// [`GraphError::Empty`] when N = 0 or M = 0, [`GraphError::SelfLoop`],
@@ -203,6 +212,34 @@ fn compress(
 
 impl SignedDigraph {
     /// Starts a builder for `n_followers` followers and `n_leaders` leaders.
+    ///
+    /// # Example
+    /// ```
+    /// use paboc_graph::{FollowerEdge, GraphError, PinningEdge, SignedDigraph};
+    ///
+    /// // Followers 1, 2, 3 (indices 0..3), leaders 4, 5 (indices 0, 1).
+    /// let g = SignedDigraph::builder(3, 2)
+    ///     .edge(0, 1, 1.0) // 1 → 2, a_21 = +1
+    ///     .edges([FollowerEdge { from: 1, to: 2, weight: -2.0 }]) // a_32 = −2
+    ///     .pin(0, 0, 1.0) // leader 4 → follower 1
+    ///     .pins([PinningEdge { leader: 1, follower: 2, gain: -0.5 }])
+    ///     .build()?;
+    /// assert_eq!((g.n_followers(), g.n_leaders()), (3, 2));
+    /// assert_eq!(g.follower_edges().len(), 2);
+    /// assert_eq!(g.pinning_edges()[1].gain, -0.5);
+    /// assert_eq!(g.in_neighbours(2), &[(1, -2.0)]); // (j, a_ij)
+    /// assert_eq!(g.pinning_of(2), &[(1, -0.5)]); // (r, g_ir)
+    /// assert!(g.in_neighbours(0).is_empty());
+    /// assert_eq!(g.follower_label(0), 1);
+    /// assert_eq!(g.leader_label(1), 5); // N + r + 1
+    ///
+    /// // Validation: a self-loop, a zero weight, an out-of-range index, N = 0.
+    /// assert!(SignedDigraph::builder(2, 1).edge(1, 1, 1.0).build().is_err());
+    /// assert!(SignedDigraph::builder(2, 1).edge(0, 1, 0.0).build().is_err());
+    /// assert!(SignedDigraph::builder(2, 1).edge(0, 5, 1.0).build().is_err());
+    /// assert!(SignedDigraph::builder(0, 1).build().is_err());
+    /// # Ok::<(), GraphError>(())
+    /// ```
     #[must_use]
     pub fn builder(n_followers: usize, n_leaders: usize) -> SignedDigraphBuilder {
         SignedDigraphBuilder {
@@ -213,30 +250,39 @@ impl SignedDigraph {
     }
 
     /// Number of followers N.
+    ///
+    /// See the example on [`SignedDigraph::builder`].
     #[must_use]
     pub fn n_followers(&self) -> usize {
         self.n_followers
     }
 
     /// Number of leaders M.
+    ///
+    /// See the example on [`SignedDigraph::builder`].
     #[must_use]
     pub fn n_leaders(&self) -> usize {
         self.n_leaders
     }
 
     /// The follower edges, in the order given to the builder.
+    ///
+    /// See the example on [`SignedDigraph::builder`].
     #[must_use]
     pub fn follower_edges(&self) -> &[FollowerEdge] {
         &self.follower_edges
     }
 
     /// The pinning edges, in the order given to the builder.
+    ///
+    /// See the example on [`SignedDigraph::builder`].
     #[must_use]
     pub fn pinning_edges(&self) -> &[PinningEdge] {
         &self.pinning_edges
     }
 
     /// In-neighbours of follower `i`: pairs (j, a_ij), sorted by j.
+    /// See the example on [`SignedDigraph::builder`].
     ///
     /// # Panics
     /// If `i >= N`.
@@ -246,6 +292,7 @@ impl SignedDigraph {
     }
 
     /// Leaders pinning follower `i`: pairs (r, g_ir), sorted by r.
+    /// See the example on [`SignedDigraph::builder`].
     ///
     /// # Panics
     /// If `i >= N`.
@@ -255,12 +302,16 @@ impl SignedDigraph {
     }
 
     /// The paper's 1-based label of follower `i` (0-based): `i + 1`.
+    ///
+    /// See the example on [`SignedDigraph::builder`].
     #[must_use]
     pub fn follower_label(&self, i: usize) -> usize {
         i + 1
     }
 
     /// The paper's 1-based label of leader `r` (0-based): `N + r + 1`.
+    ///
+    /// See the example on [`SignedDigraph::builder`].
     #[must_use]
     pub fn leader_label(&self, r: usize) -> usize {
         self.n_followers + r + 1

@@ -47,12 +47,14 @@ pub struct GainMargin {
 
 impl GainMargin {
     /// Whether a scaling `c` is certainly inside the margin (c < lower).
+    /// See the example on [`SignedDigraph::gain_margin`].
     #[must_use]
     pub fn admits(&self, c: f64) -> bool {
         c < self.lower
     }
 
     /// Whether a scaling `c` is certainly outside the margin (c ≥ upper).
+    /// See the example on [`SignedDigraph::gain_margin`].
     #[must_use]
     pub fn rejects(&self, c: f64) -> bool {
         c >= self.upper
@@ -63,6 +65,27 @@ impl SignedDigraph {
     /// The gain margin c* = 1/ρ((D̄ + ΣḠ)⁻¹Ā) of the follower coupling,
     /// bracketed to relative width `rel_tol` or after `max_iter` power
     /// iterations (see the module docs).
+    ///
+    /// # Example
+    /// ```
+    /// use paboc_graph::SignedDigraph;
+    ///
+    /// // 1 ⇄ 2 with unit weights, leader 3 pins follower 1: Δ = diag(2, 1),
+    /// // Δ⁻¹Ā = [[0, 1/2], [1, 0]], ρ = 1/√2, so c* = √2.
+    /// let g = SignedDigraph::builder(2, 1)
+    ///     .edge(0, 1, 1.0)
+    ///     .edge(1, 0, 1.0)
+    ///     .pin(0, 0, 1.0)
+    ///     .build()?;
+    /// let gm = g.gain_margin(1e-9, 10_000);
+    /// let c_star = 2f64.sqrt();
+    /// assert!(gm.lower <= c_star * (1.0 + 1e-12) && c_star <= gm.upper * (1.0 + 1e-12));
+    /// assert!(gm.upper - gm.lower <= 1e-8 * c_star);
+    /// assert!(gm.isolated.is_empty() && gm.iterations > 0);
+    /// assert!(gm.admits(1.4) && !gm.rejects(1.4));
+    /// assert!(gm.rejects(1.5) && !gm.admits(1.5));
+    /// # Ok::<(), paboc_graph::GraphError>(())
+    /// ```
     #[must_use]
     pub fn gain_margin(&self, rel_tol: f64, max_iter: usize) -> GainMargin {
         let n = self.n_followers();

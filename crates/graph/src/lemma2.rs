@@ -82,6 +82,27 @@ pub struct MatrixCheck {
 impl MatrixCheck {
     /// Runs every check on `x`.
     ///
+    /// # Example
+    /// ```
+    /// use nalgebra::DMatrix;
+    /// use paboc_graph::MatrixCheck;
+    ///
+    /// // [[2, −1], [−1, 2]]: eigenvalues 1 and 3, inverse [[2, 1], [1, 2]]/3 ≥ 0.
+    /// let c = MatrixCheck::new(&DMatrix::from_row_slice(2, 2, &[2.0, -1.0, -1.0, 2.0]));
+    /// assert!(c.z_pattern && c.nonsingular);
+    /// assert!((c.min_real_eigenvalue.unwrap() - 1.0).abs() < 1e-12);
+    /// assert!((c.min_inverse_entry.unwrap().value - 1.0 / 3.0).abs() < 1e-12);
+    /// assert!(c.eigenvalues_positive() && c.inverse_nonnegative());
+    /// assert!(c.is_nonsingular_m_matrix());
+    ///
+    /// // [[1, 2], [2, 1]]: positive off-diagonal (not a Z-matrix), eigenvalue −1.
+    /// let c = MatrixCheck::new(&DMatrix::from_row_slice(2, 2, &[1.0, 2.0, 2.0, 1.0]));
+    /// assert!(!c.z_pattern && !c.eigenvalues_positive() && !c.is_nonsingular_m_matrix());
+    /// assert_eq!(c.max_off_diagonal.unwrap().value, 2.0);
+    /// // Its inverse [[−1, 2], [2, −1]]/3 has negative entries.
+    /// assert!(!c.inverse_nonnegative());
+    /// ```
+    ///
     /// # Panics
     /// If `x` is not square.
     #[must_use]
@@ -165,6 +186,7 @@ impl MatrixCheck {
     }
 
     /// Every eigenvalue has real part > [`MatrixCheck::eigenvalue_tolerance`].
+    /// See the example on [`MatrixCheck::new`].
     #[must_use]
     pub fn eigenvalues_positive(&self) -> bool {
         self.min_real_eigenvalue
@@ -172,6 +194,7 @@ impl MatrixCheck {
     }
 
     /// Nonsingular and X⁻¹ ≥ −tolerance entrywise.
+    /// See the example on [`MatrixCheck::new`].
     #[must_use]
     pub fn inverse_nonnegative(&self) -> bool {
         match (self.min_inverse_entry, self.inverse_tolerance) {
@@ -183,6 +206,7 @@ impl MatrixCheck {
     /// A Z-matrix whose eigenvalues all have positive real parts and which is
     /// numerically nonsingular: a nonsingular M-matrix (Berman & Plemmons,
     /// Thm 6.2.3).
+    /// See the example on [`MatrixCheck::new`].
     #[must_use]
     pub fn is_nonsingular_m_matrix(&self) -> bool {
         self.z_pattern && self.eigenvalues_positive() && self.nonsingular
@@ -227,6 +251,7 @@ impl PhiPair {
     }
 
     /// Under balance: the spectra agree within tolerance. `None` when unbalanced.
+    /// See the example on [`SignedDigraph::m_matrix_report`].
     #[must_use]
     pub fn spectra_agree(&self) -> Option<bool> {
         self.gauge_similar?;
@@ -265,6 +290,7 @@ pub struct LeaderMMatrix {
 impl LeaderMMatrix {
     /// Whether Φ̄_r is nonsingular by the structural criterion (every follower
     /// reachable from leader r).
+    /// See the example on [`SignedDigraph::m_matrix_report`].
     #[must_use]
     pub fn abs_nonsingular(&self) -> bool {
         self.unreachable_from_leader.is_empty()
@@ -292,12 +318,14 @@ impl MMatrixReport {
     /// exactly, so the spectra agree ([`PhiPair::spectra_agree`] reports the
     /// numerical comparison as a diagnostic, not a condition). (Requires Assumption 1 for the first part; a single
     /// singular Φ̄_r is allowed.) Balance itself is not required.
+    /// See the example on [`SignedDigraph::m_matrix_report`].
     #[must_use]
     pub fn holds(&self) -> bool {
         self.failures().is_empty()
     }
 
     /// Human-readable reasons why [`MMatrixReport::holds`] is false (empty when it holds).
+    /// See the example on [`SignedDigraph::m_matrix_report`].
     #[must_use]
     pub fn failures(&self) -> Vec<String> {
         let mut out = Vec::new();
@@ -345,6 +373,7 @@ impl MMatrixReport {
 
     /// The printed (uncorrected) Lemma 2: every signed Φʳ is a nonsingular
     /// M-matrix with a non-negative inverse. False on the paper's graph.
+    /// See the example on [`SignedDigraph::m_matrix_report`].
     #[must_use]
     pub fn printed_lemma_2_holds(&self) -> bool {
         self.leaders
@@ -356,6 +385,38 @@ impl MMatrixReport {
 impl SignedDigraph {
     /// Checks the corrected Lemma 2 (see the [module docs](crate::lemma2)).
     /// Never fails: every outcome is reported. Cost O(M·N³) (dense).
+    ///
+    /// # Example
+    /// ```
+    /// use paboc_graph::SignedDigraph;
+    ///
+    /// // Chain 1 → 2 → 3 (a_21 = +1, a_32 = −2); leader 4 pins 1, leader 5 pins 3.
+    /// // (Distinct diagonals: the triangular Φ's are diagonalisable.)
+    /// let g = SignedDigraph::builder(3, 2)
+    ///     .edge(0, 1, 1.0)
+    ///     .edge(1, 2, -2.0)
+    ///     .pin(0, 0, 2.0)
+    ///     .pin(1, 2, -0.5)
+    ///     .build()?;
+    /// let rep = g.m_matrix_report();
+    /// assert!(rep.balanced && rep.assumption_1);
+    /// assert!(rep.holds() && rep.failures().is_empty()); // corrected Lemma 2
+    /// assert!(rep.sum.abs.is_nonsingular_m_matrix() && rep.sum.abs.inverse_nonnegative());
+    /// assert_eq!(rep.sum.gauge_similar, Some(true)); // ΣΦ̄ = Q(ΣΦʳ)Q exactly
+    /// // Leader 5 reaches only follower 3, so Φ̄_5 is singular, as is Φ⁵:
+    /// assert!(rep.leaders[0].abs_nonsingular());
+    /// assert!(!rep.leaders[1].abs_nonsingular() && !rep.leaders[1].phi.abs.nonsingular);
+    /// assert!(!rep.printed_lemma_2_holds()); // the printed lemma claims Φ⁵ nonsingular
+    /// // On a balanced graph the spectra of the signed and unsigned twins agree.
+    /// assert_eq!(rep.leaders[0].phi.gauge_similar, Some(true));
+    /// assert_eq!(rep.leaders[0].phi.spectra_agree(), Some(true));
+    ///
+    /// // Without Assumption 1 (follower 2 unreachable) ΣΦ̄ is singular: a failure.
+    /// let g = SignedDigraph::builder(2, 1).pin(0, 0, 1.0).build()?;
+    /// let rep = g.m_matrix_report();
+    /// assert!(!rep.holds() && !rep.failures().is_empty());
+    /// # Ok::<(), paboc_graph::GraphError>(())
+    /// ```
     #[must_use]
     pub fn m_matrix_report(&self) -> MMatrixReport {
         let balance = self.structural_balance();

@@ -60,6 +60,7 @@ pub struct HullCoefficients {
 
 impl HullCoefficients {
     /// Σ_r (a_ir + b_ir); 1 up to rounding (and up to a clamped negative slack).
+    /// See the example on [`SignedDigraph::containment_weights`].
     #[must_use]
     pub fn sum(&self) -> f64 {
         self.a.iter().chain(&self.b).sum()
@@ -67,6 +68,7 @@ impl HullCoefficients {
 
     /// The point Σ_r a_ir y_r + Σ_r b_ir (−y_r) for leader outputs `y_leaders`
     /// (M × p, row r = y_rᵀ).
+    /// See the example on [`SignedDigraph::containment_weights`].
     ///
     /// # Panics
     /// If `y_leaders` does not have M rows.
@@ -101,6 +103,7 @@ pub struct ContainmentWeights {
 
 impl ContainmentWeights {
     /// W = (ΣΦʳ)⁻¹[G_1·1, …, G_M·1], N × M.
+    /// See the example on [`SignedDigraph::containment_weights`].
     #[must_use]
     pub fn w(&self) -> &DMatrix<f64> {
         &self.w
@@ -108,6 +111,7 @@ impl ContainmentWeights {
 
     /// The printed Lemma 4's weights of y_r: column r is (ΣΦʳ)⁻¹M_r·1
     /// (M_r = positive part of G_r). Can be negative.
+    /// See the example on [`SignedDigraph::containment_weights`].
     #[must_use]
     pub fn printed_positive(&self) -> &DMatrix<f64> {
         &self.printed_positive
@@ -115,12 +119,14 @@ impl ContainmentWeights {
 
     /// The printed Lemma 4's weights of −y_r: column r is (ΣΦʳ)⁻¹N_r·1
     /// (N_r = negative part of G_r, G_r = M_r − N_r). Can be negative.
+    /// See the example on [`SignedDigraph::containment_weights`].
     #[must_use]
     pub fn printed_negative(&self) -> &DMatrix<f64> {
         &self.printed_negative
     }
 
     /// Row sums of the printed weights, Σ_r ((ΣΦʳ)⁻¹(M_r + N_r)1)_i = ((ΣΦʳ)⁻¹ΣḠ1)_i.
+    /// See the example on [`SignedDigraph::containment_weights`].
     #[must_use]
     pub fn printed_row_sums(&self) -> Vec<f64> {
         (0..self.w.nrows())
@@ -129,36 +135,42 @@ impl ContainmentWeights {
     }
 
     /// Normwise backward error of the solve (see the module docs).
+    /// See the example on [`SignedDigraph::containment_weights`].
     #[must_use]
     pub fn residual(&self) -> f64 {
         self.residual
     }
 
     /// The threshold c·n·ε the residual passed.
+    /// See the example on [`SignedDigraph::containment_weights`].
     #[must_use]
     pub fn residual_tolerance(&self) -> f64 {
         self.residual_tolerance
     }
 
     /// κ = ‖ΣΦʳ‖_∞·‖(ΣΦ̄)⁻¹‖_∞, an upper bound on the condition number κ_∞(ΣΦʳ).
+    /// See the example on [`SignedDigraph::containment_weights`].
     #[must_use]
     pub fn condition_bound(&self) -> f64 {
         self.condition_bound
     }
 
     /// Slack c·n·ε·κ allowed in Σ_r |W_ir| ≤ 1 and in the coefficient sums.
+    /// See the example on [`SignedDigraph::containment_weights`].
     #[must_use]
     pub fn bound_tolerance(&self) -> f64 {
         self.bound_tolerance
     }
 
     /// Σ_r |W_ir| for each follower i.
+    /// See the example on [`SignedDigraph::containment_weights`].
     #[must_use]
     pub fn row_abs_sums(&self) -> &[f64] {
         &self.row_abs_sums
     }
 
     /// Every row satisfies Σ_r |W_ir| ≤ 1 + [`ContainmentWeights::bound_tolerance`].
+    /// See the example on [`SignedDigraph::containment_weights`].
     #[must_use]
     pub fn bound_holds(&self) -> bool {
         self.row_abs_sums
@@ -167,6 +179,7 @@ impl ContainmentWeights {
     }
 
     /// Per follower, the coefficients (a_r, b_r) of y_r and −y_r.
+    /// See the example on [`SignedDigraph::containment_weights`].
     #[must_use]
     pub fn coefficients(&self) -> &[HullCoefficients] {
         &self.coefficients
@@ -174,6 +187,7 @@ impl ContainmentWeights {
 
     /// Whether the printed Lemma 4 holds: its weights are non-negative and
     /// each row sums to one (within [`ContainmentWeights::bound_tolerance`]).
+    /// See the example on [`SignedDigraph::containment_weights`].
     #[must_use]
     pub fn printed_lemma_4_holds(&self) -> bool {
         let t = self.bound_tolerance;
@@ -186,6 +200,7 @@ impl ContainmentWeights {
 
     /// The equilibrium y* = W·Y_L for leader outputs `y_leaders` (M × p, row r
     /// = y_rᵀ); row i of the result is y*_iᵀ.
+    /// See the example on [`SignedDigraph::containment_weights`].
     ///
     /// # Panics
     /// If `y_leaders` does not have M rows.
@@ -215,6 +230,50 @@ impl SignedDigraph {
     /// singular), naming the followers without a path from any leader;
     /// [`GraphError::IllConditioned`] when the LU solve fails or its backward
     /// error exceeds the tolerance.
+    ///
+    /// # Example
+    /// ```
+    /// use nalgebra::DMatrix;
+    /// use paboc_graph::SignedDigraph;
+    ///
+    /// // Chain 1 → 2 → 3 (a_21 = +1, a_32 = −2); leader 4 pins 1 (g = 1), leader 5
+    /// // pins 3 (g = −0.5). By hand: W = [[1, 0], [1, 0], [−0.8, −0.2]].
+    /// let g = SignedDigraph::builder(3, 2)
+    ///     .edge(0, 1, 1.0)
+    ///     .edge(1, 2, -2.0)
+    ///     .pin(0, 0, 1.0)
+    ///     .pin(1, 2, -0.5)
+    ///     .build()?;
+    /// let cw = g.containment_weights()?;
+    /// let w = DMatrix::from_row_slice(3, 2, &[1.0, 0.0, 1.0, 0.0, -0.8, -0.2]);
+    /// assert!((cw.w() - &w).amax() < 1e-14);
+    /// assert!(cw.residual() <= cw.residual_tolerance());
+    /// assert!(cw.condition_bound() >= 1.0 && cw.bound_tolerance() > 0.0);
+    /// // Σ_r |W_ir| = 1 for every follower (the pins agree with the bipartition).
+    /// assert!(cw.row_abs_sums().iter().all(|s| (s - 1.0).abs() < 1e-14));
+    /// assert!(cw.bound_holds());
+    ///
+    /// // Equilibrium y* = W·y_L for scalar leader outputs y_4 = 2, y_5 = −3 ...
+    /// let y_l = DMatrix::from_row_slice(2, 1, &[2.0, -3.0]);
+    /// let y = cw.equilibrium(&y_l);
+    /// assert!((y[(2, 0)] - (-1.0)).abs() < 1e-14);
+    /// // ... and each y*_i is a convex combination of {±y_r}.
+    /// for (i, c) in cw.coefficients().iter().enumerate() {
+    ///     assert!(c.a.iter().chain(&c.b).all(|&v| v >= 0.0));
+    ///     assert!((c.sum() - 1.0).abs() < 1e-14 && c.slack.abs() < 1e-14);
+    ///     assert!((c.combine(&y_l)[0] - y[(i, 0)]).abs() < 1e-14);
+    /// }
+    ///
+    /// // The printed Lemma 4 fails here: the weight of y_4 at follower 3 is −0.8.
+    /// assert!((cw.printed_positive()[(2, 0)] + 0.8).abs() < 1e-14);
+    /// assert!((cw.printed_negative()[(2, 1)] - 0.2).abs() < 1e-14);
+    /// assert!((cw.printed_row_sums()[2] + 0.6).abs() < 1e-14);
+    /// assert!(!cw.printed_lemma_4_holds());
+    ///
+    /// // Without Assumption 1 there is no W.
+    /// assert!(SignedDigraph::builder(2, 1).pin(0, 0, 1.0).build()?.containment_weights().is_err());
+    /// # Ok::<(), paboc_graph::GraphError>(())
+    /// ```
     pub fn containment_weights(&self) -> Result<ContainmentWeights, GraphError> {
         let reach = self.reachability();
         if !reach.holds() {

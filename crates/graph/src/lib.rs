@@ -41,6 +41,11 @@
 //!   mask on follower links must keep its factor below c* (docs/masks.md).
 //!   References: Varga, *Matrix Iterative Analysis*, Thm. 3.18.
 //!
+//! References (the paper): Wang, Rajabinezhad, Zhang, Zuo, "Cyber-physical
+//! Defense for Heterogeneous Multi-agent Systems Against Exponentially
+//! Unbounded Attacks on Signed Digraphs", IEEE TNSE 2025 (arXiv:2501.00990),
+//! Section II (Definition 1, Lemmas 1, 2, 4, Assumption 1) and eq. (18).
+//!
 //! Matrices come dense ([`nalgebra::DMatrix`], e.g. [`SignedDigraph::phi_sum`])
 //! and sparse ([`faer::sparse::SparseColMat`], e.g.
 //! [`SignedDigraph::phi_sum_sparse`], assembled in O(N + |E|)). The statements

@@ -52,6 +52,7 @@ impl Recipe {
 
 impl SignedDigraph {
     /// Weighted absolute in-degree d̄_i = Σ_j |a_ij| of follower `i`.
+    /// See the example on [`SignedDigraph::phi_sum`].
     ///
     /// # Panics
     /// If `i >= N`.
@@ -191,36 +192,42 @@ impl SignedDigraph {
     // ---- dense ---------------------------------------------------------
 
     /// Signed adjacency matrix A, A\[(i, j)\] = a_ij (N × N).
+    /// See the example on [`SignedDigraph::phi_sum`].
     #[must_use]
     pub fn adjacency(&self) -> DMatrix<f64> {
         self.dense(Self::r_adjacency())
     }
 
     /// Absolute adjacency matrix Ā = \[|a_ij|\].
+    /// See the example on [`SignedDigraph::phi_sum`].
     #[must_use]
     pub fn abs_adjacency(&self) -> DMatrix<f64> {
         self.dense(Self::r_abs_adjacency())
     }
 
     /// Degree matrix D̄ = diag(Σ_j |a_ij|).
+    /// See the example on [`SignedDigraph::phi_sum`].
     #[must_use]
     pub fn degree(&self) -> DMatrix<f64> {
         self.dense(Self::r_degree())
     }
 
     /// Unsigned Laplacian L̄ = D̄ − Ā.
+    /// See the example on [`SignedDigraph::phi_sum`].
     #[must_use]
     pub fn laplacian_abs(&self) -> DMatrix<f64> {
         self.dense(Self::r_laplacian_abs())
     }
 
     /// Signed Laplacian Lˢ = D̄ − A.
+    /// See the example on [`SignedDigraph::phi_sum`].
     #[must_use]
     pub fn laplacian_signed(&self) -> DMatrix<f64> {
         self.dense(Self::r_laplacian_signed())
     }
 
     /// Absolute pinning matrix of leader `r`: Ḡ_r = diag(|g_ir|).
+    /// See the example on [`SignedDigraph::phi_sum`].
     ///
     /// # Panics
     /// If `r >= M`.
@@ -231,6 +238,7 @@ impl SignedDigraph {
     }
 
     /// Signed pinning matrix of leader `r`: G_r = diag(g_ir).
+    /// See the example on [`SignedDigraph::phi_sum`].
     ///
     /// # Panics
     /// If `r >= M`.
@@ -241,6 +249,7 @@ impl SignedDigraph {
     }
 
     /// Φʳ = Lˢ/M + Ḡ_r (signed Laplacian, absolute pinning gains).
+    /// See the example on [`SignedDigraph::phi_sum`].
     ///
     /// # Panics
     /// If `r >= M`.
@@ -250,6 +259,7 @@ impl SignedDigraph {
     }
 
     /// Φ̄_r = L̄/M + Ḡ_r (unsigned twin of Φʳ; Φ̄_r = QΦʳQ under balance).
+    /// See the example on [`SignedDigraph::phi_sum`].
     ///
     /// # Panics
     /// If `r >= M`.
@@ -259,18 +269,53 @@ impl SignedDigraph {
     }
 
     /// ΣΦʳ = Lˢ + Σ_r Ḡ_r.
+    ///
+    /// # Example
+    /// ```
+    /// use nalgebra::{DMatrix, DVector};
+    /// use paboc_graph::SignedDigraph;
+    ///
+    /// // Chain 1 → 2 → 3 with a_21 = +1, a_32 = −2; leader 4 pins 1, leader 5 pins 3.
+    /// let g = SignedDigraph::builder(3, 2)
+    ///     .edge(0, 1, 1.0)
+    ///     .edge(1, 2, -2.0)
+    ///     .pin(0, 0, 1.0)
+    ///     .pin(1, 2, -0.5)
+    ///     .build()?;
+    /// let a = g.adjacency();
+    /// assert_eq!((a[(1, 0)], a[(2, 1)]), (1.0, -2.0));
+    /// assert_eq!(g.abs_adjacency(), a.abs());
+    /// assert_eq!(g.degree(), DMatrix::from_diagonal(&DVector::from_vec(vec![0.0, 1.0, 2.0])));
+    /// assert_eq!(g.abs_in_degree(2), 2.0);
+    /// assert_eq!(g.laplacian_abs(), g.degree() - g.abs_adjacency()); // L̄ = D̄ − Ā
+    /// assert_eq!(g.laplacian_signed(), g.degree() - &a); // Lˢ = D̄ − A
+    /// assert_eq!(g.pinning_vector(1), vec![0.0, 0.0, -0.5]); // G_r·1
+    /// assert_eq!(g.pinning_signed(1)[(2, 2)], -0.5); // G_r
+    /// assert_eq!(g.pinning_abs(1)[(2, 2)], 0.5); // Ḡ_r
+    ///
+    /// // Φʳ = Lˢ/M + Ḡ_r, and ΣΦʳ = Σ_r Φʳ = Lˢ + Σ_r Ḡ_r (to rounding).
+    /// let m = g.n_leaders() as f64;
+    /// let phi0 = g.laplacian_signed() / m + g.pinning_abs(0);
+    /// assert!((g.phi(0) - phi0).amax() < 1e-15);
+    /// assert!((g.phi(0) + g.phi(1) - g.phi_sum()).amax() < 1e-15);
+    /// assert!((g.phi_abs(0) + g.phi_abs(1) - g.phi_abs_sum()).amax() < 1e-15);
+    /// assert_eq!(g.phi_abs_sum(), g.laplacian_abs() + g.pinning_abs(0) + g.pinning_abs(1));
+    /// # Ok::<(), paboc_graph::GraphError>(())
+    /// ```
     #[must_use]
     pub fn phi_sum(&self) -> DMatrix<f64> {
         self.dense(Self::r_phi_sum())
     }
 
     /// ΣΦ̄_r = L̄ + Σ_r Ḡ_r.
+    /// See the example on [`SignedDigraph::phi_sum`].
     #[must_use]
     pub fn phi_abs_sum(&self) -> DMatrix<f64> {
         self.dense(Self::r_phi_abs_sum())
     }
 
     /// The pinning gains of leader `r` as a vector: G_r·1 = (g_1r, …, g_Nr).
+    /// See the example on [`SignedDigraph::phi_sum`].
     ///
     /// # Panics
     /// If `r >= M`.
@@ -291,30 +336,35 @@ impl SignedDigraph {
     // ---- sparse --------------------------------------------------------
 
     /// Sparse A (compressed columns, sorted row indices, no explicit zeros).
+    /// See the example on [`SignedDigraph::phi_sum_sparse`].
     #[must_use]
     pub fn adjacency_sparse(&self) -> SparseColMat<usize, f64> {
         self.sparse(Self::r_adjacency())
     }
 
     /// Sparse Ā.
+    /// See the example on [`SignedDigraph::phi_sum_sparse`].
     #[must_use]
     pub fn abs_adjacency_sparse(&self) -> SparseColMat<usize, f64> {
         self.sparse(Self::r_abs_adjacency())
     }
 
     /// Sparse L̄ = D̄ − Ā (the diagonal is always stored, possibly as 0).
+    /// See the example on [`SignedDigraph::phi_sum_sparse`].
     #[must_use]
     pub fn laplacian_abs_sparse(&self) -> SparseColMat<usize, f64> {
         self.sparse(Self::r_laplacian_abs())
     }
 
     /// Sparse Lˢ = D̄ − A (the diagonal is always stored, possibly as 0).
+    /// See the example on [`SignedDigraph::phi_sum_sparse`].
     #[must_use]
     pub fn laplacian_signed_sparse(&self) -> SparseColMat<usize, f64> {
         self.sparse(Self::r_laplacian_signed())
     }
 
     /// Sparse Φʳ = Lˢ/M + Ḡ_r.
+    /// See the example on [`SignedDigraph::phi_sum_sparse`].
     ///
     /// # Panics
     /// If `r >= M`.
@@ -324,6 +374,7 @@ impl SignedDigraph {
     }
 
     /// Sparse Φ̄_r = L̄/M + Ḡ_r.
+    /// See the example on [`SignedDigraph::phi_sum_sparse`].
     ///
     /// # Panics
     /// If `r >= M`.
@@ -333,12 +384,39 @@ impl SignedDigraph {
     }
 
     /// Sparse ΣΦʳ = Lˢ + Σ_r Ḡ_r.
+    ///
+    /// # Example
+    /// ```
+    /// use paboc_graph::{sparse_to_dense, SignedDigraph};
+    ///
+    /// let g = SignedDigraph::builder(3, 2)
+    ///     .edge(0, 1, 1.0)
+    ///     .edge(1, 2, -2.0)
+    ///     .pin(0, 0, 1.0)
+    ///     .pin(1, 2, -0.5)
+    ///     .build()?;
+    /// // Dense and sparse read the same recipe: they agree bitwise.
+    /// assert_eq!(sparse_to_dense(&g.phi_sum_sparse()), g.phi_sum());
+    /// assert_eq!(sparse_to_dense(&g.phi_abs_sum_sparse()), g.phi_abs_sum());
+    /// assert_eq!(sparse_to_dense(&g.adjacency_sparse()), g.adjacency());
+    /// assert_eq!(sparse_to_dense(&g.abs_adjacency_sparse()), g.abs_adjacency());
+    /// assert_eq!(sparse_to_dense(&g.laplacian_abs_sparse()), g.laplacian_abs());
+    /// assert_eq!(sparse_to_dense(&g.laplacian_signed_sparse()), g.laplacian_signed());
+    /// for r in 0..2 {
+    ///     assert_eq!(sparse_to_dense(&g.phi_sparse(r)), g.phi(r));
+    ///     assert_eq!(sparse_to_dense(&g.phi_abs_sparse(r)), g.phi_abs(r));
+    /// }
+    /// // O(N + |E|) storage: 2 off-diagonal entries + 3 stored diagonals.
+    /// assert_eq!(g.phi_sum_sparse().compute_nnz(), 5);
+    /// # Ok::<(), paboc_graph::GraphError>(())
+    /// ```
     #[must_use]
     pub fn phi_sum_sparse(&self) -> SparseColMat<usize, f64> {
         self.sparse(Self::r_phi_sum())
     }
 
     /// Sparse ΣΦ̄_r = L̄ + Σ_r Ḡ_r.
+    /// See the example on [`SignedDigraph::phi_sum_sparse`].
     #[must_use]
     pub fn phi_abs_sum_sparse(&self) -> SparseColMat<usize, f64> {
         self.sparse(Self::r_phi_abs_sum())
@@ -346,7 +424,8 @@ impl SignedDigraph {
 }
 
 /// Converts a faer sparse matrix to a dense nalgebra matrix (entries summed
-/// if repeated). Intended for tests and small reports.
+/// if repeated). Intended for tests and small reports. See the example on
+/// [`SignedDigraph::phi_sum_sparse`].
 #[must_use]
 pub fn sparse_to_dense(s: &SparseColMat<usize, f64>) -> DMatrix<f64> {
     let mut out = DMatrix::zeros(s.nrows(), s.ncols());

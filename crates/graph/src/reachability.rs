@@ -24,24 +24,28 @@ pub struct Reachability {
 
 impl Reachability {
     /// Whether Assumption 1 holds (every follower reachable from some leader).
+    /// See the example on [`SignedDigraph::reachability`].
     #[must_use]
     pub fn holds(&self) -> bool {
         self.unreachable.is_empty()
     }
 
     /// Per follower (0-based): reachable from at least one leader.
+    /// See the example on [`SignedDigraph::reachability`].
     #[must_use]
     pub fn reachable(&self) -> &[bool] {
         &self.reachable
     }
 
     /// The followers with no directed path from any leader (0-based, increasing).
+    /// See the example on [`SignedDigraph::reachability`].
     #[must_use]
     pub fn unreachable(&self) -> &[usize] {
         &self.unreachable
     }
 
     /// The same followers as the paper's 1-based labels.
+    /// See the example on [`SignedDigraph::reachability`].
     #[must_use]
     pub fn unreachable_labels(&self) -> Vec<usize> {
         self.unreachable.iter().map(|i| i + 1).collect()
@@ -64,6 +68,26 @@ impl fmt::Display for Reachability {
 
 impl SignedDigraph {
     /// Assumption 1: which followers have a directed path from some leader.
+    ///
+    /// # Example
+    /// ```
+    /// use paboc_graph::SignedDigraph;
+    ///
+    /// // Leader 4 pins follower 1, 1 → 2; follower 3 hears nobody.
+    /// let g = SignedDigraph::builder(3, 1).edge(0, 1, -1.0).pin(0, 0, 1.0).build()?;
+    /// let r = g.reachability();
+    /// assert!(!r.holds());
+    /// assert_eq!(r.reachable(), &[true, true, false]);
+    /// assert_eq!(r.unreachable(), &[2]);
+    /// assert_eq!(r.unreachable_labels(), vec![3]);
+    /// assert_eq!(g.reachable_from_leader(0), vec![true, true, false]);
+    /// assert_eq!(r.to_string(), "followers {3} have no directed path from any leader");
+    ///
+    /// // Pinning follower 3 too restores Assumption 1.
+    /// let g = SignedDigraph::builder(3, 1).edge(0, 1, -1.0).pin(0, 0, 1.0).pin(0, 2, 1.0).build()?;
+    /// assert!(g.reachability().holds());
+    /// # Ok::<(), paboc_graph::GraphError>(())
+    /// ```
     #[must_use]
     pub fn reachability(&self) -> Reachability {
         let seeds = (0..self.n_followers()).filter(|&i| !self.pinning_of(i).is_empty());
@@ -76,6 +100,7 @@ impl SignedDigraph {
     }
 
     /// Per follower (0-based): whether it has a directed path from leader `r`.
+    /// See the example on [`SignedDigraph::reachability`].
     ///
     /// # Panics
     /// If `r >= M`.

@@ -12,9 +12,11 @@ use crate::ObserverError;
 /// right-hand-side evaluation).
 pub trait Mask {
     /// Dimension l of the masked vector.
+    /// See the examples on [`LeaderMask::new`] and [`FollowerMask::new`].
     fn dim(&self) -> usize;
 
     /// Writes h(t, x) into `out`.
+    /// See the examples on [`LeaderMask::new`] and [`FollowerMask::new`].
     ///
     /// # Errors
     /// [`ObserverError::DimensionMismatch`] if `x` or `out` is not of length
@@ -105,6 +107,27 @@ impl LeaderMask {
     /// [`ObserverError::InvalidParameter`] for φ, σ or δ not > 0 and finite;
     /// [`ObserverError::InvalidOffset`] for a zero or non-finite ℘ component;
     /// [`ObserverError::DimensionMismatch`] for an empty ℘.
+    ///
+    /// # Example
+    /// ```
+    /// use paboc_observer::{LeaderMask, Mask};
+    ///
+    /// let h = LeaderMask::new(0.5, 0.3, 0.2, vec![1.0, -1.0])?;
+    /// assert_eq!((h.phi(), h.sigma(), h.delta()), (0.5, 0.3, 0.2));
+    /// assert_eq!((h.offset(), h.dim()), (&[1.0, -1.0][..], 2));
+    /// // hˡ(t, x) = (1 + φe^{−σt})(x + ℘e^{−δt}): at t = 0 this is 1.5·(x + ℘) ≠ x (C1) ...
+    /// let mut out = [0.0; 2];
+    /// h.apply(0.0, &[2.0, 3.0], 0.0, &mut out)?;
+    /// assert_eq!(out, [4.5, 3.0]);
+    /// // ... and |h − x| decays to 0 (C5 for this x): at t = 100 it is below 1e-8.
+    /// h.apply(100.0, &[2.0, 3.0], 0.0, &mut out)?;
+    /// assert!((out[0] - 2.0).abs() < 1e-8 && (out[1] - 3.0).abs() < 1e-8);
+    /// // Wrong lengths and invalid parameters are errors.
+    /// assert!(h.apply(0.0, &[2.0], 0.0, &mut out).is_err());
+    /// assert!(LeaderMask::new(0.5, 0.3, 0.2, vec![1.0, 0.0]).is_err()); // zero ℘ component
+    /// assert!(LeaderMask::new(-0.5, 0.3, 0.2, vec![1.0]).is_err());
+    /// # Ok::<(), paboc_observer::ObserverError>(())
+    /// ```
     pub fn new(
         phi: f64,
         sigma: f64,
@@ -120,21 +143,25 @@ impl LeaderMask {
     }
 
     /// φˡ.
+    /// See the example on [`LeaderMask::new`].
     #[must_use]
     pub fn phi(&self) -> f64 {
         self.phi
     }
     /// σˡ.
+    /// See the example on [`LeaderMask::new`].
     #[must_use]
     pub fn sigma(&self) -> f64 {
         self.sigma
     }
     /// δˡ.
+    /// See the example on [`LeaderMask::new`].
     #[must_use]
     pub fn delta(&self) -> f64 {
         self.delta
     }
     /// ℘ˡ.
+    /// See the example on [`LeaderMask::new`].
     #[must_use]
     pub fn offset(&self) -> &[f64] {
         &self.wp
@@ -178,6 +205,24 @@ impl FollowerMask {
     ///
     /// # Errors
     /// As [`LeaderMask::new`].
+    ///
+    /// # Example
+    /// ```
+    /// use paboc_observer::{FollowerMask, Mask};
+    ///
+    /// let h = FollowerMask::new(0.5, 0.3, vec![-1.0])?;
+    /// assert_eq!((h.phi(), h.sigma(), h.offset(), h.dim()), (0.5, 0.3, &[-1.0][..], 1));
+    /// // hᶠ(t, ζ) = (1 + φe^{−σt})(ζ + ℘e^{−ϑ}), ϑ the sender's gain passed as `aux`.
+    /// let mut out = [0.0];
+    /// h.apply(0.0, &[2.0], 0.0, &mut out)?;
+    /// assert_eq!(out, [1.5 * (2.0 - 1.0)]);
+    /// h.apply(0.0, &[2.0], 2f64.ln(), &mut out)?; // e^{−ϑ} = 1/2
+    /// assert!((out[0] - 1.5 * 1.5).abs() < 1e-15);
+    /// // The offset decays only as ϑ grows: with ϑ fixed, h − ζ → ℘e^{−ϑ} ≠ 0.
+    /// h.apply(1e3, &[2.0], 2f64.ln(), &mut out)?;
+    /// assert!((out[0] - 1.5).abs() < 1e-15);
+    /// # Ok::<(), paboc_observer::ObserverError>(())
+    /// ```
     pub fn new(phi: f64, sigma: f64, wp: impl Into<Vec<f64>>) -> Result<Self, ObserverError> {
         Ok(Self {
             phi: positive("phi", phi)?,
@@ -187,16 +232,19 @@ impl FollowerMask {
     }
 
     /// φᶠ.
+    /// See the example on [`FollowerMask::new`].
     #[must_use]
     pub fn phi(&self) -> f64 {
         self.phi
     }
     /// σᶠ.
+    /// See the example on [`FollowerMask::new`].
     #[must_use]
     pub fn sigma(&self) -> f64 {
         self.sigma
     }
     /// ℘ᶠ.
+    /// See the example on [`FollowerMask::new`].
     #[must_use]
     pub fn offset(&self) -> &[f64] {
         &self.wp
@@ -248,9 +296,13 @@ impl AdditiveMask {
     /// ```
     /// use paboc_observer::{AdditiveMask, Mask};
     /// let h = AdditiveMask::new(vec![0.5], 2.0)?;
+    /// assert_eq!((h.offset(), h.decay(), h.dim()), (&[0.5][..], 2.0, 1));
     /// let mut out = [0.0];
     /// h.apply(0.0, &[48.0], 0.0, &mut out)?;
     /// assert_eq!(out, [48.5]);
+    /// h.apply(1.0, &[48.0], 0.0, &mut out)?; // x + ℘e^{−δt}
+    /// assert!((out[0] - (48.0 + 0.5 * (-2.0f64).exp())).abs() < 1e-12);
+    /// assert!(AdditiveMask::new(vec![0.5], 0.0).is_err()); // δ must be > 0
     /// # Ok::<(), paboc_observer::ObserverError>(())
     /// ```
     pub fn new(offset: impl Into<Vec<f64>>, decay: f64) -> Result<Self, ObserverError> {
@@ -276,12 +328,14 @@ impl AdditiveMask {
     }
 
     /// ℘.
+    /// See the example on [`AdditiveMask::new`].
     #[must_use]
     pub fn offset(&self) -> &[f64] {
         &self.offset
     }
 
     /// δ.
+    /// See the example on [`AdditiveMask::new`].
     #[must_use]
     pub fn decay(&self) -> f64 {
         self.decay
@@ -312,6 +366,18 @@ pub struct NoMask {
 
 impl NoMask {
     /// The identity mask of dimension `dim`.
+    ///
+    /// # Example
+    /// ```
+    /// use paboc_observer::{Mask, NoMask};
+    ///
+    /// let h = NoMask::new(2);
+    /// let mut out = [0.0; 2];
+    /// h.apply(5.0, &[1.0, -2.0], 9.0, &mut out)?;
+    /// assert_eq!((out, h.dim()), ([1.0, -2.0], 2));
+    /// assert!(h.apply(0.0, &[1.0], 0.0, &mut out).is_err());
+    /// # Ok::<(), paboc_observer::ObserverError>(())
+    /// ```
     #[must_use]
     pub fn new(dim: usize) -> Self {
         Self { dim }
@@ -343,6 +409,25 @@ impl Mask for NoMask {
 /// [`ObserverError::DimensionMismatch`] if `states.len()` is not a multiple of
 /// l, `out.len() != states.len()`, or `aux` is neither empty nor of length
 /// `count`; a zero-dimensional mask is rejected the same way.
+///
+/// # Example
+/// ```
+/// use paboc_observer::{mask_all, FollowerMask, Mask};
+///
+/// // Two senders of dimension 1 with gains ϑ₁ = 0, ϑ₂ = ln 4.
+/// let h = FollowerMask::new(1.0, 1.0, vec![2.0])?;
+/// let mut out = [0.0; 2];
+/// mask_all(&h, 0.0, &[1.0, 3.0], &[0.0, 4f64.ln()], &mut out)?;
+/// // (1 + 1)(x + 2e^{−ϑ}): 2·(1 + 2) and 2·(3 + 0.5).
+/// assert!((out[0] - 6.0).abs() < 1e-15 && (out[1] - 7.0).abs() < 1e-15);
+/// // Same as applying the mask sender by sender.
+/// let mut one = [0.0];
+/// h.apply(0.0, &[3.0], 4f64.ln(), &mut one)?;
+/// assert_eq!(one[0], out[1]);
+/// // `aux` must be empty or one value per sender.
+/// assert!(mask_all(&h, 0.0, &[1.0, 3.0], &[0.0], &mut out).is_err());
+/// # Ok::<(), paboc_observer::ObserverError>(())
+/// ```
 pub fn mask_all<M: Mask + ?Sized>(
     mask: &M,
     t: f64,

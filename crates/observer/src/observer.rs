@@ -37,9 +37,11 @@ fn check_finite(what: &'static str, v: &[f64]) -> Result<(), ObserverError> {
 /// length l, or empty for "no attack".
 pub trait DistributedObserver {
     /// Dimension l of ζᵢ (the order of S).
+    /// See the example on [`ResilientObserver::new`].
     fn dim(&self) -> usize;
 
     /// Writes ζ̇ᵢ into `dzeta` and returns ϑ̇ᵢ. Allocation-free.
+    /// See the example on [`ResilientObserver::new`].
     ///
     /// # Errors
     /// [`ObserverError::DimensionMismatch`] on a wrong slice length,
@@ -56,6 +58,7 @@ pub trait DistributedObserver {
     ) -> Result<f64, ObserverError>;
 
     /// One sampled-data step of length `dt` for use in a discrete-time loop.
+    /// See the example on [`StandardObserver::new`] (and the crate-level example).
     ///
     /// Model: zero-order hold: `xi` and `attack` are held constant over
     /// [t, t + dt] (what a sampled implementation receives). Under the hold
@@ -225,18 +228,43 @@ impl ResilientObserver {
     /// # Errors
     /// [`ObserverError::NotSquare`], [`ObserverError::NonFiniteMatrix`],
     /// [`ObserverError::InvalidParameter`] (q not > 0 and finite).
+    ///
+    /// # Example
+    /// ```
+    /// use nalgebra::DMatrix;
+    /// use paboc_observer::{DistributedObserver, ResilientObserver};
+    ///
+    /// let s = DMatrix::from_row_slice(2, 2, &[0.0, -2.0, 1.0, 0.0]);
+    /// let obs = ResilientObserver::new(s.clone(), 2.0)?;
+    /// assert_eq!((obs.dim(), obs.q(), obs.s()), (2, 2.0, &s));
+    /// // ζ̇ = Sζ + exp(ϑ)ξ + γ, ϑ̇ = qξᵀξ at ζ = (1, 0), ϑ = ln 2, ξ = (0.5, −1), no attack:
+    /// let mut dz = [0.0; 2];
+    /// let dtheta = obs.derivative(&[1.0, 0.0], 2f64.ln(), &[0.5, -1.0], &[], &mut dz)?;
+    /// assert!((dz[0] - 1.0).abs() < 1e-15 && (dz[1] + 1.0).abs() < 1e-15);
+    /// assert!((dtheta - 2.0 * 1.25).abs() < 1e-15);
+    /// // An additive observer-layer attack γ enters ζ̇ unchanged.
+    /// obs.derivative(&[1.0, 0.0], 2f64.ln(), &[0.5, -1.0], &[10.0, 0.0], &mut dz)?;
+    /// assert!((dz[0] - 11.0).abs() < 1e-14);
+    /// // exp(800) overflows, exp(800)·1e-300 does not: the product stays finite ...
+    /// obs.derivative(&[0.0, 0.0], 800.0, &[1e-300, 0.0], &[], &mut dz)?;
+    /// assert!(dz[0].is_finite() && dz[0] > 1e46);
+    /// // ... and a product that is not representable is an error, not an infinity.
+    /// assert!(obs.derivative(&[0.0, 0.0], 800.0, &[1.0, 0.0], &[], &mut dz).is_err());
+    /// assert!(ResilientObserver::new(s, 0.0).is_err()); // q must be > 0
+    /// # Ok::<(), paboc_observer::ObserverError>(())
+    /// ```
     pub fn new(s: DMatrix<f64>, q: f64) -> Result<Self, ObserverError> {
         validate(&s, q)?;
         Ok(Self { s, q })
     }
 
-    /// The exosystem matrix S.
+    /// The exosystem matrix S. See the example on [`ResilientObserver::new`].
     #[must_use]
     pub fn s(&self) -> &DMatrix<f64> {
         &self.s
     }
 
-    /// The adaptation gain qᵢ.
+    /// The adaptation gain qᵢ. See the example on [`ResilientObserver::new`].
     #[must_use]
     pub fn q(&self) -> f64 {
         self.q
@@ -293,18 +321,41 @@ impl StandardObserver {
     ///
     /// # Errors
     /// As [`ResilientObserver::new`].
+    ///
+    /// # Example
+    /// ```
+    /// use nalgebra::DMatrix;
+    /// use paboc_observer::{DistributedObserver, StandardObserver};
+    ///
+    /// let obs = StandardObserver::new(DMatrix::zeros(1, 1), 1.0)?;
+    /// assert_eq!((obs.dim(), obs.q(), obs.s()[(0, 0)]), (1, 1.0, 0.0));
+    /// // Eq. (31): ζ̇ = Sζ + ϑξ, ϑ̇ = qξᵀξ (a linear, not exponential, gain).
+    /// let mut dz = [0.0];
+    /// assert_eq!(obs.derivative(&[0.0], 3.0, &[2.0], &[], &mut dz)?, 4.0);
+    /// assert_eq!(dz, [6.0]);
+    ///
+    /// // A sampled step with ξ = 1 held: ϑ(τ) = ϑ₀ + τ, so ζ⁺ = ζ + ξ(ϑ₀dt + dt²/2),
+    /// // which RK4 integrates exactly (a quadratic in τ).
+    /// let (mut zeta, mut theta) = ([0.0], 0.0);
+    /// obs.step(0.1, &mut zeta, &mut theta, &[1.0], &[])?;
+    /// assert!((theta - 0.1).abs() < 1e-15 && (zeta[0] - 0.005).abs() < 1e-15);
+    /// // A non-positive step is rejected and leaves the state unchanged.
+    /// assert!(obs.step(0.0, &mut zeta, &mut theta, &[1.0], &[]).is_err());
+    /// assert_eq!(theta, 0.1);
+    /// # Ok::<(), paboc_observer::ObserverError>(())
+    /// ```
     pub fn new(s: DMatrix<f64>, q: f64) -> Result<Self, ObserverError> {
         validate(&s, q)?;
         Ok(Self { s, q })
     }
 
-    /// The exosystem matrix S.
+    /// The exosystem matrix S. See the example on [`StandardObserver::new`].
     #[must_use]
     pub fn s(&self) -> &DMatrix<f64> {
         &self.s
     }
 
-    /// The adaptation gain qᵢ.
+    /// The adaptation gain qᵢ. See the example on [`StandardObserver::new`].
     #[must_use]
     pub fn q(&self) -> f64 {
         self.q
@@ -522,6 +573,7 @@ impl ConsensusObserver {
     /// // ξ = 0.5 (neighbours above), local derivative 0.1.
     /// let dtheta = obs.derivative(&[48.0], 0.0, &[0.5], &[0.1], &mut dz)?;
     /// assert_eq!((dz[0], dtheta), (0.6, 0.0));
+    /// assert_eq!(obs.gain(), 1.0);
     /// # Ok::<(), paboc_observer::ObserverError>(())
     /// ```
     pub fn new(s: DMatrix<f64>, gain: f64) -> Result<Self, ObserverError> {
@@ -530,6 +582,7 @@ impl ConsensusObserver {
     }
 
     /// The coupling gain c.
+    /// See the example on [`ConsensusObserver::new`].
     #[must_use]
     pub fn gain(&self) -> f64 {
         self.gain

@@ -27,16 +27,19 @@ use paboc_numeric::SplitMix64;
 /// object safe: `Box<dyn Attack>` works.
 pub trait Attack {
     /// Dimension d of γ(t).
+    /// See the examples on [`EuFdi::new`] and [`AttackSum::new`].
     fn dim(&self) -> usize;
 
     /// Writes γ(t) into `out` (length d, debug-asserted; in release builds
     /// only the first min(d, out.len()) entries are written).
+    /// See the examples on [`EuFdi::new`] and [`AttackSum::new`].
     fn eval(&self, t: f64, out: &mut [f64]);
 
     /// An upper bound B ≥ sup_{t ∈ [t0, t1]} maxⱼ |γⱼ(t)|, for step-size
     /// control of stiff integrators and compensator analysis; `None` (the
     /// default) if unknown. The bounds of this crate are exact suprema or
     /// tight over-estimates (see each class), possibly `+inf`.
+    /// See the examples on [`EuFdi::new`] and [`AttackSum::new`].
     fn bound_hint(&self, t0: f64, t1: f64) -> Option<f64> {
         let _ = (t0, t1);
         None
@@ -45,6 +48,7 @@ pub trait Attack {
     /// The first time strictly after `t` at which γ may jump (onsets, ends,
     /// sign switches), so an integrator can stop there; `None` if there is
     /// none (the default).
+    /// See the examples on [`EuFdi::new`] and [`AttackSum::new`].
     fn next_breakpoint(&self, t: f64) -> Option<f64> {
         let _ = t;
         None
@@ -105,6 +109,22 @@ impl Window {
     /// # Errors
     /// [`PlantError::InvalidWindow`] unless `onset` is finite and `end`, if
     /// given, is finite and > `onset`.
+    ///
+    /// # Example
+    /// ```
+    /// use paboc_plant::Window;
+    ///
+    /// let w = Window::new(8.0, Some(10.0))?;
+    /// assert_eq!((w.onset(), w.end()), (8.0, Some(10.0)));
+    /// assert!(!w.contains(7.9) && w.contains(8.0) && !w.contains(10.0)); // [8, 10)
+    /// let open = Window::from_onset(8.0)?;
+    /// assert!(open.contains(1e9) && open.end().is_none());
+    /// assert!(!open.contains(f64::NAN));
+    /// assert_eq!(Window::default().onset(), 0.0);
+    /// assert!(Window::new(8.0, Some(8.0)).is_err()); // empty
+    /// assert!(Window::from_onset(f64::INFINITY).is_err());
+    /// # Ok::<(), paboc_plant::PlantError>(())
+    /// ```
     pub fn new(onset: f64, end: Option<f64>) -> Result<Self, PlantError> {
         let ok = onset.is_finite() && end.is_none_or(|e| e.is_finite() && e > onset);
         if !ok {
@@ -114,6 +134,7 @@ impl Window {
     }
 
     /// `[onset, ∞)`.
+    /// See the example on [`Window::new`].
     ///
     /// # Errors
     /// [`PlantError::InvalidWindow`] for a non-finite `onset`.
@@ -122,16 +143,19 @@ impl Window {
     }
 
     /// The onset time.
+    /// See the example on [`Window::new`].
     pub fn onset(&self) -> f64 {
         self.onset
     }
 
     /// The end time, if any (exclusive).
+    /// See the example on [`Window::new`].
     pub fn end(&self) -> Option<f64> {
         self.end
     }
 
     /// Whether `onset ≤ t < end`.
+    /// See the example on [`Window::new`].
     #[inline]
     pub fn contains(&self, t: f64) -> bool {
         t >= self.onset && self.end.is_none_or(|e| t < e)
@@ -266,6 +290,36 @@ impl EuFdi {
     /// # Errors
     /// [`PlantError::EmptyAttack`], [`PlantError::Dimension`],
     /// [`PlantError::NonFiniteVector`].
+    ///
+    /// # Example
+    /// ```
+    /// use paboc_plant::{Attack, AttackSignal, EuFdi, TimeOrigin, Window};
+    ///
+    /// // Follower 1's actuator attack in the case study: γ = (2.3e^{0.12t}, −1.7e^{0.27t}) from 8 s.
+    /// let a = EuFdi::new(vec![2.3, -1.7], vec![0.12, 0.27], Window::from_onset(8.0)?)?;
+    /// assert_eq!((a.k(), a.kappa(), a.dim()), (&[2.3, -1.7][..], &[0.12, 0.27][..], 2));
+    /// assert_eq!((a.window().onset(), a.time_origin()), (8.0, TimeOrigin::Absolute));
+    /// assert_eq!(a.component(7.99, 0), 0.0); // off before the onset
+    /// let t = 10.0;
+    /// assert!((a.component(t, 0) - 2.3 * (0.12 * t).exp()).abs() < 1e-14);
+    /// let mut g = [0.0; 2];
+    /// a.eval(t, &mut g);
+    /// assert_eq!(g, [a.component(t, 0), a.component(t, 1)]);
+    /// // The jump at onset is the only breakpoint; the bound over [8, 10] is at t = 10.
+    /// assert_eq!(a.next_breakpoint(0.0), Some(8.0));
+    /// assert_eq!(a.next_breakpoint(8.0), None);
+    /// let b = a.bound_hint(0.0, 10.0).unwrap();
+    /// assert!((b - 1.7 * 2.7f64.exp()).abs() < 1e-12);
+    /// // Time since onset: γ(onset) = k, continuous growth from there.
+    /// let local = a.clone().with_time_origin(TimeOrigin::Onset);
+    /// assert_eq!(local.component(8.0, 0), 2.3);
+    /// // Products beyond f64::MAX saturate to ±inf only when the true value does.
+    /// let big = EuFdi::new(vec![1e-300], vec![1.0], Window::default())?;
+    /// assert!(big.component(1000.0, 0).is_finite()); // 1e-300·e^{1000} ≈ 2e134
+    /// assert_eq!(AttackSignal::from(a).dim(), 2);
+    /// assert!(EuFdi::new(vec![1.0], vec![1.0, 2.0], Window::default()).is_err());
+    /// # Ok::<(), paboc_plant::PlantError>(())
+    /// ```
     pub fn new(k: Vec<f64>, kappa: Vec<f64>, window: Window) -> Result<Self, PlantError> {
         check_vector("EU-FDI", "k", &k)?;
         check_same_len("kappa", k.len(), &kappa)?;
@@ -279,6 +333,7 @@ impl EuFdi {
     }
 
     /// Sets the time origin of the exponent.
+    /// See the example on [`EuFdi::new`].
     #[must_use]
     pub fn with_time_origin(mut self, origin: TimeOrigin) -> Self {
         self.origin = origin;
@@ -286,23 +341,26 @@ impl EuFdi {
     }
 
     /// Gains k.
+    /// See the example on [`EuFdi::new`].
     pub fn k(&self) -> &[f64] {
         &self.k
     }
     /// Rates κ.
+    /// See the example on [`EuFdi::new`].
     pub fn kappa(&self) -> &[f64] {
         &self.kappa
     }
-    /// Active window.
+    /// Active window. See the example on [`EuFdi::new`].
     pub fn window(&self) -> Window {
         self.window
     }
     /// Time origin of the exponent.
+    /// See the example on [`EuFdi::new`].
     pub fn time_origin(&self) -> TimeOrigin {
         self.origin
     }
 
-    /// γⱼ(t) (0 for j ≥ d).
+    /// γⱼ(t) (0 for j ≥ d). See the example on [`EuFdi::new`].
     #[inline]
     pub fn component(&self, t: f64, j: usize) -> f64 {
         if !self.window.contains(t) || j >= self.k.len() {
@@ -348,19 +406,32 @@ impl ConstantBias {
     ///
     /// # Errors
     /// [`PlantError::EmptyAttack`], [`PlantError::NonFiniteVector`].
+    ///
+    /// # Example
+    /// ```
+    /// use paboc_plant::{Attack, ConstantBias, Window};
+    ///
+    /// let a = ConstantBias::new(vec![0.5, -2.0], Window::new(1.0, Some(2.0))?)?;
+    /// assert_eq!((a.bias(), a.window().end()), (&[0.5, -2.0][..], Some(2.0)));
+    /// assert_eq!((a.component(1.5, 1), a.component(2.0, 1), a.component(1.5, 7)), (-2.0, 0.0, 0.0));
+    /// assert_eq!(a.bound_hint(0.0, 5.0), Some(2.0));
+    /// assert_eq!((a.next_breakpoint(0.0), a.next_breakpoint(1.0)), (Some(1.0), Some(2.0)));
+    /// assert!(ConstantBias::new(vec![], Window::default()).is_err());
+    /// # Ok::<(), paboc_plant::PlantError>(())
+    /// ```
     pub fn new(bias: Vec<f64>, window: Window) -> Result<Self, PlantError> {
         check_vector("constant bias", "bias", &bias)?;
         Ok(Self { bias, window })
     }
-    /// The bias b.
+    /// The bias b. See the example on [`ConstantBias::new`].
     pub fn bias(&self) -> &[f64] {
         &self.bias
     }
-    /// Active window.
+    /// Active window. See the example on [`ConstantBias::new`].
     pub fn window(&self) -> Window {
         self.window
     }
-    /// γⱼ(t) (0 for j ≥ d).
+    /// γⱼ(t) (0 for j ≥ d). See the example on [`ConstantBias::new`].
     #[inline]
     pub fn component(&self, t: f64, j: usize) -> f64 {
         if self.window.contains(t) {
@@ -397,19 +468,31 @@ impl Ramp {
     ///
     /// # Errors
     /// [`PlantError::EmptyAttack`], [`PlantError::NonFiniteVector`].
+    ///
+    /// # Example
+    /// ```
+    /// use paboc_plant::{Attack, Ramp, Window};
+    ///
+    /// let a = Ramp::new(vec![3.0], Window::from_onset(2.0)?)?;
+    /// assert_eq!((a.slope(), a.window().onset()), (&[3.0][..], 2.0));
+    /// // γ(t) = s·(t − onset): continuous at the onset.
+    /// assert_eq!((a.component(2.0, 0), a.component(4.0, 0)), (0.0, 6.0));
+    /// assert_eq!(a.bound_hint(0.0, 4.0), Some(6.0));
+    /// # Ok::<(), paboc_plant::PlantError>(())
+    /// ```
     pub fn new(slope: Vec<f64>, window: Window) -> Result<Self, PlantError> {
         check_vector("ramp", "slope", &slope)?;
         Ok(Self { slope, window })
     }
-    /// The slopes s.
+    /// The slopes s. See the example on [`Ramp::new`].
     pub fn slope(&self) -> &[f64] {
         &self.slope
     }
-    /// Active window.
+    /// Active window. See the example on [`Ramp::new`].
     pub fn window(&self) -> Window {
         self.window
     }
-    /// γⱼ(t) (0 for j ≥ d).
+    /// γⱼ(t) (0 for j ≥ d). See the example on [`Ramp::new`].
     #[inline]
     pub fn component(&self, t: f64, j: usize) -> f64 {
         if self.window.contains(t) {
@@ -451,6 +534,21 @@ impl Polynomial {
     /// # Errors
     /// [`PlantError::EmptyAttack`] for no components,
     /// [`PlantError::NonFiniteVector`] (`index` is the power).
+    ///
+    /// # Example
+    /// ```
+    /// use paboc_plant::{Attack, Polynomial, Window};
+    ///
+    /// // γ₀(τ) = 1 − 2τ + τ², γ₁ ≡ 0 (empty list), τ = t − 1.
+    /// let a = Polynomial::new(vec![vec![1.0, -2.0, 1.0], vec![]], Window::from_onset(1.0)?)?;
+    /// assert_eq!((a.coeffs()[0].len(), a.window().onset(), a.dim()), (3, 1.0, 2));
+    /// assert_eq!(a.component(4.0, 0), 4.0); // (τ − 1)² at τ = 3
+    /// assert_eq!(a.component(4.0, 1), 0.0);
+    /// // Σₖ |cₖ|·τ_maxᵏ = 1 + 6 + 9 over τ ∈ [0, 3] (a tight over-estimate of sup |γ| = 4).
+    /// assert_eq!(a.bound_hint(0.0, 4.0), Some(16.0));
+    /// assert!(Polynomial::new(vec![vec![f64::NAN]], Window::default()).is_err());
+    /// # Ok::<(), paboc_plant::PlantError>(())
+    /// ```
     pub fn new(coeffs: Vec<Vec<f64>>, window: Window) -> Result<Self, PlantError> {
         if coeffs.is_empty() {
             return Err(PlantError::EmptyAttack {
@@ -468,15 +566,16 @@ impl Polynomial {
         }
         Ok(Self { coeffs, window })
     }
-    /// Coefficients per component, increasing powers.
+    /// Coefficients per component, increasing powers. See the example on
+    /// [`Polynomial::new`].
     pub fn coeffs(&self) -> &[Vec<f64>] {
         &self.coeffs
     }
-    /// Active window.
+    /// Active window. See the example on [`Polynomial::new`].
     pub fn window(&self) -> Window {
         self.window
     }
-    /// γⱼ(t) (0 for j ≥ d).
+    /// γⱼ(t) (0 for j ≥ d). See the example on [`Polynomial::new`].
     #[inline]
     pub fn component(&self, t: f64, j: usize) -> f64 {
         if !self.window.contains(t) {
@@ -526,6 +625,22 @@ impl Sinusoid {
     /// # Errors
     /// [`PlantError::EmptyAttack`], [`PlantError::Dimension`],
     /// [`PlantError::NonFiniteVector`].
+    ///
+    /// # Example
+    /// ```
+    /// use paboc_plant::{Attack, Sinusoid, TimeOrigin, Window};
+    /// use std::f64::consts::FRAC_PI_2;
+    ///
+    /// let a = Sinusoid::new(vec![2.0], vec![FRAC_PI_2], vec![0.0], Window::from_onset(1.0)?)?;
+    /// assert_eq!(a.window().onset(), 1.0);
+    /// // Absolute time (default): 2·sin(π/2·1) = 2 at the onset t = 1.
+    /// assert!((a.component(1.0, 0) - 2.0).abs() < 1e-15);
+    /// let local = a.with_time_origin(TimeOrigin::Onset);
+    /// assert!(local.component(1.0, 0).abs() < 1e-15); // sin(0)
+    /// assert!(local.bound_hint(0.0, 10.0).unwrap() <= 2.0);
+    /// assert!(Sinusoid::new(vec![1.0], vec![1.0], vec![], Window::default()).is_err());
+    /// # Ok::<(), paboc_plant::PlantError>(())
+    /// ```
     pub fn new(
         amplitude: Vec<f64>,
         omega: Vec<f64>,
@@ -545,17 +660,17 @@ impl Sinusoid {
             origin: TimeOrigin::Absolute,
         })
     }
-    /// Sets the time origin.
+    /// Sets the time origin. See the example on [`Sinusoid::new`].
     #[must_use]
     pub fn with_time_origin(mut self, origin: TimeOrigin) -> Self {
         self.origin = origin;
         self
     }
-    /// Active window.
+    /// Active window. See the example on [`Sinusoid::new`].
     pub fn window(&self) -> Window {
         self.window
     }
-    /// γⱼ(t) (0 for j ≥ d).
+    /// γⱼ(t) (0 for j ≥ d). See the example on [`Sinusoid::new`].
     #[inline]
     pub fn component(&self, t: f64, j: usize) -> f64 {
         if !self.window.contains(t) || j >= self.amplitude.len() {
@@ -602,6 +717,26 @@ impl BoundedDerivative {
     /// negative ω or a non-finite or negative `rate_bound`,
     /// [`PlantError::RateBoundExceeded`] naming the first component with
     /// |aⱼ|·ωⱼ > `rate_bound`.
+    ///
+    /// # Example
+    /// ```
+    /// use paboc_plant::{Attack, BoundedDerivative, Window};
+    ///
+    /// // |γ̇| ≤ |a|·ω = 0.5·2 = 1 ≤ rate_bound.
+    /// let a = BoundedDerivative::new(vec![0.5], vec![2.0], 1.0, Window::from_onset(3.0)?)?;
+    /// assert_eq!((a.rate_bound(), a.window().onset()), (1.0, 3.0));
+    /// assert_eq!(a.component(3.0, 0), 0.0); // starts from 0
+    /// // Finite-difference slope stays within the bound.
+    /// let h = 1e-6;
+    /// for k in 0..100 {
+    ///     let t = 3.0 + 0.1 * f64::from(k);
+    ///     assert!(((a.component(t + h, 0) - a.component(t, 0)) / h).abs() <= 1.0 + 1e-6);
+    /// }
+    /// assert!(a.bound_hint(0.0, 100.0).unwrap() <= 0.5);
+    /// // |a|·ω = 2 > 1 is rejected.
+    /// assert!(BoundedDerivative::new(vec![1.0], vec![2.0], 1.0, Window::default()).is_err());
+    /// # Ok::<(), paboc_plant::PlantError>(())
+    /// ```
     pub fn new(
         amplitude: Vec<f64>,
         omega: Vec<f64>,
@@ -642,15 +777,15 @@ impl BoundedDerivative {
             window,
         })
     }
-    /// The validated bound on |γ̇ⱼ|.
+    /// The validated bound on |γ̇ⱼ|. See the example on [`BoundedDerivative::new`].
     pub fn rate_bound(&self) -> f64 {
         self.rate_bound
     }
-    /// Active window.
+    /// Active window. See the example on [`BoundedDerivative::new`].
     pub fn window(&self) -> Window {
         self.window
     }
-    /// γⱼ(t) (0 for j ≥ d).
+    /// γⱼ(t) (0 for j ≥ d). See the example on [`BoundedDerivative::new`].
     #[inline]
     pub fn component(&self, t: f64, j: usize) -> f64 {
         if !self.window.contains(t) || j >= self.amplitude.len() {
@@ -709,6 +844,27 @@ impl RandomWalk {
     /// not finite or not > onset), [`PlantError::MissingHorizon`],
     /// [`PlantError::TooManyNodes`] if the grid would exceed
     /// [`MAX_RANDOM_WALK_VALUES`].
+    ///
+    /// # Example
+    /// ```
+    /// use paboc_plant::{Attack, RandomWalk, Window};
+    ///
+    /// let w = RandomWalk::new(vec![1.0, 0.0], 0.1, Some(10.0), 7, Window::from_onset(0.0)?)?;
+    /// assert_eq!((w.sigma(), w.step(), w.seed()), (&[1.0, 0.0][..], 0.1, 7));
+    /// assert_eq!((w.n_nodes(), w.window().onset()), (101, 0.0)); // nodes 0, 0.1, …, 10
+    /// assert_eq!(w.component(0.0, 0), 0.0); // W(onset) = 0
+    /// assert_eq!(w.component(5.0, 1), 0.0); // σ = 0: no motion
+    /// // Linear between nodes, and the same seed gives the same signal.
+    /// let mid = 0.5 * (w.component(0.1, 0) + w.component(0.2, 0));
+    /// assert!((w.component(0.15, 0) - mid).abs() < 1e-12);
+    /// let again = RandomWalk::new(vec![1.0, 0.0], 0.1, Some(10.0), 7, Window::from_onset(0.0)?)?;
+    /// assert_eq!(again.component(3.33, 0), w.component(3.33, 0));
+    /// // The bound is the largest bracketing node value.
+    /// assert!(w.bound_hint(0.0, 10.0).unwrap() >= w.component(3.33, 0).abs());
+    /// // Either a horizon or a window end is needed to size the grid.
+    /// assert!(RandomWalk::new(vec![1.0], 0.1, None, 7, Window::default()).is_err());
+    /// # Ok::<(), paboc_plant::PlantError>(())
+    /// ```
     pub fn new(
         sigma: Vec<f64>,
         step: f64,
@@ -784,26 +940,30 @@ impl RandomWalk {
         })
     }
     /// Intensities σ.
+    /// See the example on [`RandomWalk::new`].
     pub fn sigma(&self) -> &[f64] {
         &self.sigma
     }
     /// Grid step h.
+    /// See the example on [`RandomWalk::new`].
     pub fn step(&self) -> f64 {
         self.step
     }
     /// The seed.
+    /// See the example on [`RandomWalk::new`].
     pub fn seed(&self) -> u64 {
         self.seed
     }
     /// Number of grid nodes (including the one at onset).
+    /// See the example on [`RandomWalk::new`].
     pub fn n_nodes(&self) -> usize {
         self.n_nodes
     }
-    /// Active window.
+    /// Active window. See the example on [`RandomWalk::new`].
     pub fn window(&self) -> Window {
         self.window
     }
-    /// γⱼ(t) (0 for j ≥ d).
+    /// γⱼ(t) (0 for j ≥ d). See the example on [`RandomWalk::new`].
     #[inline]
     pub fn component(&self, t: f64, j: usize) -> f64 {
         let d = self.sigma.len();
@@ -861,6 +1021,20 @@ impl SuperExponential {
     /// # Errors
     /// [`PlantError::EmptyAttack`], [`PlantError::Dimension`],
     /// [`PlantError::NonFiniteVector`].
+    ///
+    /// # Example
+    /// ```
+    /// use paboc_plant::{Attack, SuperExponential, TimeOrigin, Window};
+    ///
+    /// let a = SuperExponential::new(vec![1.0], vec![0.5], Window::from_onset(2.0)?)?;
+    /// assert_eq!(a.window().onset(), 2.0);
+    /// assert!((a.component(3.0, 0) - 4.5f64.exp()).abs() < 1e-12); // exp(0.5·3²)
+    /// let local = a.with_time_origin(TimeOrigin::Onset);
+    /// assert!((local.component(3.0, 0) - 0.5f64.exp()).abs() < 1e-15); // exp(0.5·1²)
+    /// // Far out it overflows to +inf (the true value exceeds f64::MAX), never NaN.
+    /// assert_eq!(local.component(100.0, 0), f64::INFINITY);
+    /// # Ok::<(), paboc_plant::PlantError>(())
+    /// ```
     pub fn new(k: Vec<f64>, c: Vec<f64>, window: Window) -> Result<Self, PlantError> {
         check_vector("super-exponential", "k", &k)?;
         check_same_len("c", k.len(), &c)?;
@@ -872,17 +1046,17 @@ impl SuperExponential {
             origin: TimeOrigin::Absolute,
         })
     }
-    /// Sets the time origin.
+    /// Sets the time origin. See the example on [`SuperExponential::new`].
     #[must_use]
     pub fn with_time_origin(mut self, origin: TimeOrigin) -> Self {
         self.origin = origin;
         self
     }
-    /// Active window.
+    /// Active window. See the example on [`SuperExponential::new`].
     pub fn window(&self) -> Window {
         self.window
     }
-    /// γⱼ(t) (0 for j ≥ d).
+    /// γⱼ(t) (0 for j ≥ d). See the example on [`SuperExponential::new`].
     #[inline]
     pub fn component(&self, t: f64, j: usize) -> f64 {
         if !self.window.contains(t) || j >= self.k.len() {
@@ -941,6 +1115,24 @@ impl SignSwitch {
     ///
     /// # Errors
     /// [`PlantError::InvalidParameter`] for a bad period or duty.
+    ///
+    /// # Example
+    /// ```
+    /// use paboc_plant::{Attack, AttackSignal, ConstantBias, SignSwitch, Window};
+    ///
+    /// let inner: AttackSignal = ConstantBias::new(vec![2.0], Window::default())?.into();
+    /// // Period 1 s, +1 for the first 25 %, then −1.
+    /// let a = SignSwitch::new(inner.clone(), 1.0, 0.25, Window::default())?;
+    /// assert_eq!((a.inner(), a.window().onset()), (&inner, 0.0));
+    /// assert_eq!((a.sign(0.1), a.sign(0.5)), (1.0, -1.0));
+    /// assert_eq!((a.component(1.1, 0), a.component(1.5, 0)), (2.0, -2.0));
+    /// // The switching times are breakpoints.
+    /// assert_eq!(a.next_breakpoint(0.1), Some(0.25));
+    /// assert_eq!(a.next_breakpoint(0.25), Some(1.0));
+    /// assert_eq!(a.bound_hint(0.0, 10.0), Some(2.0));
+    /// assert!(SignSwitch::new(inner, 1.0, 1.0, Window::default()).is_err()); // duty in (0, 1)
+    /// # Ok::<(), paboc_plant::PlantError>(())
+    /// ```
     pub fn new(
         inner: AttackSignal,
         period: f64,
@@ -969,20 +1161,22 @@ impl SignSwitch {
         })
     }
     /// The attack being switched.
+    /// See the example on [`SignSwitch::new`].
     pub fn inner(&self) -> &AttackSignal {
         &self.inner
     }
-    /// Active window.
+    /// Active window. See the example on [`SignSwitch::new`].
     pub fn window(&self) -> Window {
         self.window
     }
     /// The square wave s(t) ∈ {+1, −1} (for t in the window).
+    /// See the example on [`SignSwitch::new`].
     #[inline]
     pub fn sign(&self, t: f64) -> f64 {
         let phase = ((t - self.window.onset) / self.period).rem_euclid(1.0);
         if phase < self.duty { 1.0 } else { -1.0 }
     }
-    /// γⱼ(t) (0 for j ≥ d).
+    /// γⱼ(t) (0 for j ≥ d). See the example on [`SignSwitch::new`].
     #[inline]
     pub fn component(&self, t: f64, j: usize) -> f64 {
         if !self.window.contains(t) {
@@ -1042,6 +1236,31 @@ impl AttackSum {
     /// # Errors
     /// [`PlantError::EmptyAttack`] for no parts, [`PlantError::Dimension`]
     /// for a part of another dimension than the first.
+    ///
+    /// # Example
+    /// ```
+    /// use paboc_plant::{Attack, AttackSignal, AttackSum, ConstantBias, Ramp, Window};
+    ///
+    /// let bias: AttackSignal = ConstantBias::new(vec![1.0], Window::default())?.into();
+    /// let ramp: AttackSignal = Ramp::new(vec![2.0], Window::from_onset(5.0)?)?.into();
+    /// let a = AttackSum::new(vec![bias, ramp])?;
+    /// assert_eq!((a.parts().len(), a.dim()), (2, 1));
+    /// assert_eq!((a.component(4.0, 0), a.component(6.0, 0)), (1.0, 3.0));
+    /// assert_eq!(a.next_breakpoint(0.0), Some(5.0)); // the ramp's onset
+    /// assert_eq!(a.bound_hint(0.0, 6.0), Some(3.0)); // sum of the parts' bounds
+    /// // Parts of different dimensions are rejected; so is an empty sum.
+    /// let two: AttackSignal = ConstantBias::new(vec![1.0, 1.0], Window::default())?.into();
+    /// assert!(AttackSum::new(vec![a.parts()[0].clone(), two]).is_err());
+    /// assert!(AttackSum::new(vec![]).is_err());
+    /// // AttackSignal dispatches every class, Zero(d) is γ ≡ 0.
+    /// let sig = AttackSignal::Sum(a);
+    /// assert_eq!(sig.component(6.0, 0), 3.0);
+    /// let zero = AttackSignal::Zero(2);
+    /// let mut g = [9.0; 2];
+    /// zero.eval(1.0, &mut g);
+    /// assert_eq!((g, zero.bound_hint(0.0, 1.0)), ([0.0; 2], Some(0.0)));
+    /// # Ok::<(), paboc_plant::PlantError>(())
+    /// ```
     pub fn new(parts: Vec<AttackSignal>) -> Result<Self, PlantError> {
         let Some(first) = parts.first() else {
             return Err(PlantError::EmptyAttack { class: "sum" });
@@ -1057,10 +1276,12 @@ impl AttackSum {
         Ok(Self { parts, dim })
     }
     /// The parts.
+    /// See the example on [`AttackSum::new`].
     pub fn parts(&self) -> &[AttackSignal] {
         &self.parts
     }
     /// γⱼ(t) = Σₚ γₚⱼ(t).
+    /// See the example on [`AttackSum::new`].
     #[inline]
     pub fn component(&self, t: f64, j: usize) -> f64 {
         self.parts.iter().map(|p| p.component(t, j)).sum()
@@ -1130,7 +1351,7 @@ macro_rules! dispatch {
 }
 
 impl AttackSignal {
-    /// γⱼ(t) (0 for j ≥ d).
+    /// γⱼ(t) (0 for j ≥ d). See the example on [`AttackSum::new`].
     #[inline]
     pub fn component(&self, t: f64, j: usize) -> f64 {
         dispatch!(self, a => a.component(t, j), zero(_d) => 0.0)

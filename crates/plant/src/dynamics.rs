@@ -35,13 +35,17 @@ pub struct Dims {
 /// The trait is object safe: `Box<dyn Dynamics>` works.
 pub trait Dynamics {
     /// Number of states n.
+    /// See the examples on [`LtiFollower::new`] and [`Exosystem::new`].
     fn n_states(&self) -> usize;
     /// Number of inputs m (0 for an autonomous system such as the exosystem).
+    /// See the examples on [`LtiFollower::new`] and [`Exosystem::new`].
     fn n_inputs(&self) -> usize;
     /// Number of outputs p.
+    /// See the examples on [`LtiFollower::new`] and [`Exosystem::new`].
     fn n_outputs(&self) -> usize;
 
     /// The three dimensions at once.
+    /// See the examples on [`LtiFollower::new`] and [`Exosystem::new`].
     fn dims(&self) -> Dims {
         Dims {
             states: self.n_states(),
@@ -51,15 +55,18 @@ pub trait Dynamics {
     }
 
     /// Writes ẋ = f(t, x, u) into `dx`.
+    /// See the examples on [`LtiFollower::new`] and [`Exosystem::new`].
     fn derivative(&self, t: f64, x: &[f64], u: &[f64], dx: &mut [f64]);
 
     /// Writes y = g(x) into `y`.
+    /// See the examples on [`LtiFollower::new`] and [`Exosystem::new`].
     fn output(&self, x: &[f64], y: &mut [f64]);
 
     /// Writes the state Jacobian ∂f/∂x (n × n, row-major: `jac[i * n + j] =
     /// ∂f_i/∂x_j`) into `jac` and returns `true`, or returns `false` (the
     /// default) if the model does not provide it; the caller then uses
     /// finite differences.
+    /// See the examples on [`LtiFollower::new`] and [`Exosystem::new`].
     fn state_jacobian(&self, t: f64, x: &[f64], u: &[f64], jac: &mut [f64]) -> bool {
         let _ = (t, x, u, jac);
         false
@@ -189,6 +196,42 @@ impl LtiFollower {
     /// [`PlantError::Shape`] naming the first matrix whose shape is wrong
     /// (empty matrices included), [`PlantError::NonFiniteMatrix`] naming a NaN
     /// or infinite entry.
+    ///
+    /// # Example
+    /// ```
+    /// use nalgebra::DMatrix;
+    /// use paboc_plant::{Dims, Dynamics, LtiFollower};
+    ///
+    /// // Follower 1 of the case study.
+    /// let a = DMatrix::from_row_slice(2, 2, &[-2.0, 1.0, 0.0, -3.0]);
+    /// let c = DMatrix::from_row_slice(2, 2, &[0.5, 1.0, 1.0, 0.5]);
+    /// let f = LtiFollower::new(a.clone(), DMatrix::identity(2, 2), c.clone())?;
+    /// assert_eq!((f.a(), f.c(), f.b()[(1, 1)]), (&a, &c, 1.0));
+    /// assert_eq!(f.dims(), Dims { states: 2, inputs: 2, outputs: 2 });
+    /// assert_eq!((f.n_states(), f.n_inputs(), f.n_outputs()), (2, 2, 2));
+    ///
+    /// // ẋ = Ax + Bu at x = (1, −1), u = (0.5, 0): (−3 + 0.5, 3).
+    /// let (x, u, gamma) = ([1.0, -1.0], [0.5, 0.0], [0.25, -1.0]);
+    /// let mut dx = [0.0; 2];
+    /// f.derivative(0.0, &x, &u, &mut dx);
+    /// assert_eq!(dx, [-2.5, 3.0]);
+    /// // Under an actuator attack γᵃ: ẋ = Ax + B(u + γᵃ), equal to feeding u + γᵃ.
+    /// let mut dx_att = [0.0; 2];
+    /// f.derivative_attacked(&x, &u, &gamma, &mut dx_att);
+    /// f.derivative(0.0, &x, &[0.75, -1.0], &mut dx);
+    /// assert!(dx.iter().zip(&dx_att).all(|(p, q)| (p - q).abs() < 1e-15));
+    /// // y = Cx, and the Jacobian is A (row-major).
+    /// let mut y = [0.0; 2];
+    /// f.output(&x, &mut y);
+    /// assert_eq!(y, [-0.5, 0.5]);
+    /// let mut jac = [0.0; 4];
+    /// assert!(f.state_jacobian(0.0, &x, &u, &mut jac));
+    /// assert_eq!(jac, [-2.0, 1.0, 0.0, -3.0]);
+    ///
+    /// // B with the wrong number of rows is rejected, naming it.
+    /// assert!(LtiFollower::new(a, DMatrix::identity(3, 1), c).is_err());
+    /// # Ok::<(), paboc_plant::PlantError>(())
+    /// ```
     pub fn new(a: DMatrix<f64>, b: DMatrix<f64>, c: DMatrix<f64>) -> Result<Self, PlantError> {
         let n = a.nrows();
         check_shape("A", &a, None, Some(n), || "n × n (square)".to_string())?;
@@ -205,14 +248,17 @@ impl LtiFollower {
     }
 
     /// The state matrix A.
+    /// See the example on [`LtiFollower::new`].
     pub fn a(&self) -> &DMatrix<f64> {
         &self.a
     }
     /// The input matrix B.
+    /// See the example on [`LtiFollower::new`].
     pub fn b(&self) -> &DMatrix<f64> {
         &self.b
     }
     /// The output matrix C.
+    /// See the example on [`LtiFollower::new`].
     pub fn c(&self) -> &DMatrix<f64> {
         &self.c
     }
@@ -220,6 +266,7 @@ impl LtiFollower {
     /// Writes ẋ = Ax + B(u + γᵃ) into `dx`, with the controller's input `u`
     /// and the actuator attack `gamma` given separately (no allocation;
     /// computed as Ax + Bu + Bγᵃ, equal to the plain form up to rounding).
+    /// See the example on [`LtiFollower::new`].
     ///
     /// Slice lengths: `x`, `dx`: n; `u`, `gamma`: m (debug-asserted).
     #[inline]
@@ -293,6 +340,40 @@ impl Exosystem {
     /// # Errors
     /// [`PlantError::Shape`] naming the matrix with the wrong (or empty) shape,
     /// [`PlantError::NonFiniteMatrix`] naming a NaN or infinite entry.
+    ///
+    /// # Example
+    /// ```
+    /// use nalgebra::DMatrix;
+    /// use paboc_plant::{Dynamics, Exosystem};
+    ///
+    /// // The paper's S: ẋ₁ = −2x₂, ẋ₂ = x₁, so x(t) = (cos √2t, sin(√2t)/√2) from (1, 0).
+    /// let s = DMatrix::from_row_slice(2, 2, &[0.0, -2.0, 1.0, 0.0]);
+    /// let leader = Exosystem::new(s.clone(), DMatrix::identity(2, 2))?;
+    /// assert_eq!((leader.s(), leader.r()), (&s, &DMatrix::identity(2, 2)));
+    /// assert_eq!((leader.n_states(), leader.n_inputs(), leader.n_outputs()), (2, 0, 2));
+    /// let w = 2f64.sqrt();
+    /// let mut x = [0.0; 2];
+    /// leader.state_at(3.0, &[1.0, 0.0], &mut x)?;
+    /// assert!((x[0] - (3.0 * w).cos()).abs() < 1e-14);
+    /// assert!((x[1] - (3.0 * w).sin() / w).abs() < 1e-14);
+    /// // Φ(0) = I, and Φ(t) is the same map.
+    /// assert!((leader.transition(0.0)? - DMatrix::identity(2, 2)).amax() < 1e-15);
+    /// assert!((leader.transition(3.0)?[(0, 0)] - x[0]).abs() < 1e-15);
+    /// // The right-hand side (no input), the output and the Jacobian S.
+    /// let mut dx = [0.0; 2];
+    /// leader.derivative(0.0, &[1.0, 0.5], &[], &mut dx);
+    /// assert_eq!(dx, [-1.0, 1.0]);
+    /// let mut y = [0.0; 2];
+    /// leader.output(&[1.0, 0.5], &mut y);
+    /// assert_eq!(y, [1.0, 0.5]);
+    /// let mut jac = [0.0; 4];
+    /// assert!(leader.state_jacobian(0.0, &x, &[], &mut jac));
+    /// assert_eq!(jac, [0.0, -2.0, 1.0, 0.0]);
+    /// // Arguments beyond the exponential's useful range are errors.
+    /// assert!(leader.transition(f64::NAN).is_err());
+    /// assert!(leader.transition(1e300).is_err());
+    /// # Ok::<(), paboc_plant::PlantError>(())
+    /// ```
     pub fn new(s: DMatrix<f64>, r: DMatrix<f64>) -> Result<Self, PlantError> {
         let q = s.nrows();
         check_shape("S", &s, None, Some(q), || "q × q (square)".to_string())?;
@@ -305,16 +386,19 @@ impl Exosystem {
     }
 
     /// The generator matrix S.
+    /// See the example on [`Exosystem::new`].
     pub fn s(&self) -> &DMatrix<f64> {
         &self.s
     }
     /// The output matrix R.
+    /// See the example on [`Exosystem::new`].
     pub fn r(&self) -> &DMatrix<f64> {
         &self.r
     }
 
     /// The transition matrix Φ(t) = exp(S t) (Padé scaling and squaring of
     /// nalgebra). Allocates: analysis use, not for a right-hand side.
+    /// See the example on [`Exosystem::new`].
     ///
     /// # Errors
     /// [`PlantError::InvalidTime`] for a non-finite `t`,
@@ -348,6 +432,7 @@ impl Exosystem {
     /// (from time 0). Useful for eavesdropping analysis and as a reference
     /// solution. Relative accuracy ≈ 1e-15·max(1, ‖S t‖₁) for the neutrally
     /// stable S of the paper.
+    /// See the example on [`Exosystem::new`].
     ///
     /// # Errors
     /// [`PlantError::Dimension`] if `x0` or `out` does not have q entries, the

@@ -67,7 +67,7 @@ fn residual(
 }
 
 /// Relative CARE residual of a candidate `p` (same formula as
-/// [`CareSolution::residual`]).
+/// [`CareSolution::residual`]). See the example on [`solve_care`].
 ///
 /// # Errors
 /// Shape errors, [`RegulatorError::NotPositiveDefinite`] for U.
@@ -294,6 +294,34 @@ fn lyapunov(a: &DMatrix<f64>, f: &DMatrix<f64>) -> Result<(DMatrix<f64>, f64), R
 /// naming the eigenvalue, [`RegulatorError::NoConvergence`] when an iteration
 /// hits its bound or the final relative residual exceeds [`ACCEPT_RESIDUAL`] or
 /// the result is not stabilizing.
+///
+/// # Example
+/// ```
+/// use nalgebra::DMatrix;
+/// use paboc_regulator::{care_residual, solve_care};
+///
+/// // Scalar CARE 2ap + q − p²b²/u = 0 with a = b = q = u = 1: p = 1 + √2.
+/// let one = DMatrix::from_element(1, 1, 1.0);
+/// let sol = solve_care(&one, &one, &one, &one)?;
+/// assert!((sol.p[(0, 0)] - (1.0 + 2f64.sqrt())).abs() < 1e-14);
+/// assert!(sol.residual <= 1e-14); // NEWTON_TARGET
+/// assert!(sol.sign_iterations > 0);
+/// // Stabilizing: a − b²p/u = −√2 < 0.
+/// assert!(1.0 - sol.p[(0, 0)] < 0.0);
+///
+/// // `care_residual` evaluates any candidate: the root is exact to rounding, the
+/// // anti-stabilizing root 1 − √2 solves the CARE too, and p = 2 does not.
+/// assert!(care_residual(&one, &one, &one, &one, &sol.p)? <= 1e-14);
+/// let p_anti = DMatrix::from_element(1, 1, 1.0 - 2f64.sqrt());
+/// assert!(care_residual(&one, &one, &one, &one, &p_anti)? <= 1e-14);
+/// let p_two = DMatrix::from_element(1, 1, 2.0);
+/// assert!(care_residual(&one, &one, &one, &one, &p_two)? > 0.1);
+///
+/// // (A, B) not stabilizable: a = 1, b = 0 is rejected, naming the eigenvalue.
+/// let zero = DMatrix::zeros(1, 1);
+/// assert!(solve_care(&one, &zero, &one, &one).is_err());
+/// # Ok::<(), paboc_regulator::RegulatorError>(())
+/// ```
 pub fn solve_care(
     a: &DMatrix<f64>,
     b: &DMatrix<f64>,

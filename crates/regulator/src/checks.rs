@@ -260,6 +260,29 @@ fn unstabilizable_mode(a: &DMatrix<f64>, b: &DMatrix<f64>) -> Option<(Complex<f6
 /// # Errors
 /// [`RegulatorError::NotStabilizable`] naming the eigenvalue; shape errors if A
 /// is not square or B has a different number of rows.
+///
+/// # Example
+/// ```
+/// use nalgebra::DMatrix;
+/// use paboc_regulator::{check_detectable, check_rank_condition, check_stabilizable};
+///
+/// // A = diag(1, −1): the mode λ = 1 is unstable and must be reached by B / seen by C.
+/// let a = DMatrix::from_row_slice(2, 2, &[1.0, 0.0, 0.0, -1.0]);
+/// let e1 = DMatrix::from_row_slice(2, 1, &[1.0, 0.0]);
+/// let e2 = DMatrix::from_row_slice(2, 1, &[0.0, 1.0]);
+/// assert!(check_stabilizable(&a, &e1).is_ok());
+/// assert!(check_stabilizable(&a, &e2).is_err()); // λ = 1 uncontrollable
+/// assert!(check_detectable(&a, &e1.transpose()).is_ok());
+/// assert!(check_detectable(&a, &e2.transpose()).is_err()); // λ = 1 unobservable
+///
+/// // Assumption 5 with the paper's oscillator S (λ = ±i): holds for B = C = I,
+/// // fails with one input for two outputs (m < z).
+/// let a = DMatrix::from_row_slice(2, 2, &[-2.0, 1.0, 0.0, -3.0]);
+/// let s = DMatrix::from_row_slice(2, 2, &[0.0, -2.0, 1.0, 0.0]);
+/// let i2 = DMatrix::identity(2, 2);
+/// assert!(check_rank_condition(&a, &i2, &i2, &s).is_ok());
+/// assert!(check_rank_condition(&a, &e1, &i2, &s).is_err());
+/// ```
 pub fn check_stabilizable(a: &DMatrix<f64>, b: &DMatrix<f64>) -> Result<(), RegulatorError> {
     let n = check_square("A", a)?;
     check_nonempty("B", b)?;
@@ -299,7 +322,8 @@ pub(crate) fn check_detectable_named(
 
 /// Checks that (A, C) is detectable (Assumption 4): every eigenvalue λ of A
 /// with Re λ ≥ 0 satisfies rank [A − λI; C] = n (dual PBH test, same
-/// tolerances as [`check_stabilizable`]).
+/// tolerances as [`check_stabilizable`]). See the example on
+/// [`check_stabilizable`].
 ///
 /// # Errors
 /// [`RegulatorError::NotDetectable`] naming the eigenvalue; shape errors.
@@ -309,6 +333,7 @@ pub fn check_detectable(a: &DMatrix<f64>, c: &DMatrix<f64>) -> Result<(), Regula
 
 /// Checks the rank condition of Assumption 5:
 /// rank [[A − λI, B], [C, 0]] = n + z for every eigenvalue λ of S.
+/// See the example on [`check_stabilizable`].
 ///
 /// The rank is computed in complex arithmetic from an SVD, counting singular
 /// values above [`RANK_RTOL`] · σ_max. (With fewer inputs than outputs, m < z,

@@ -59,6 +59,26 @@ pub struct FollowerDesign {
 ///
 /// # Errors
 /// Any [`RegulatorError`] from the checks and solvers.
+///
+/// # Example
+/// ```
+/// use nalgebra::DMatrix;
+/// use paboc_regulator::design_follower;
+///
+/// // Scalar plant ẋ = x + u, y = x tracking a constant (s = 0, r = 1), q = u = 1:
+/// // p = 1 + √2, k = −p, Π = 1, Γ = −1, h = Γ − kΠ = √2, a + bk = −√2.
+/// let one = DMatrix::from_element(1, 1, 1.0);
+/// let zero = DMatrix::zeros(1, 1);
+/// let d = design_follower(&one, &one, &one, &zero, &one, &one, &one)?;
+/// let sqrt2 = 2f64.sqrt();
+/// assert!((d.p[(0, 0)] - (1.0 + sqrt2)).abs() < 1e-14);
+/// assert!((d.k[(0, 0)] + 1.0 + sqrt2).abs() < 1e-14);
+/// assert!((d.pi[(0, 0)] - 1.0).abs() < 1e-14 && (d.gamma[(0, 0)] + 1.0).abs() < 1e-14);
+/// assert!((d.h[(0, 0)] - sqrt2).abs() < 1e-13);
+/// assert!((d.closed_loop_eigenvalues[0].0 + sqrt2).abs() < 1e-13);
+/// assert!(d.riccati_residual <= 1e-14 && d.regulator_residual <= 1e-14 && d.regulator_unique);
+/// # Ok::<(), paboc_regulator::RegulatorError>(())
+/// ```
 pub fn design_follower(
     a: &DMatrix<f64>,
     b: &DMatrix<f64>,
@@ -142,18 +162,37 @@ macro_rules! setter {
 }
 
 impl DesignProblemBuilder {
-    setter!(a, "Sets the state matrix A (n × n).");
-    setter!(b, "Sets the input matrix B (n × m).");
-    setter!(c, "Sets the output matrix C (z × n).");
-    setter!(s, "Sets the leader (exosystem) matrix S (l × l).");
-    setter!(r, "Sets the leader output matrix R (z × l).");
-    setter!(q, "Sets the state weight Q (n × n, symmetric, default Iₙ).");
+    setter!(
+        a,
+        "Sets the state matrix A (n × n). See the example on [`DesignProblem::builder`]."
+    );
+    setter!(
+        b,
+        "Sets the input matrix B (n × m). See the example on [`DesignProblem::builder`]."
+    );
+    setter!(
+        c,
+        "Sets the output matrix C (z × n). See the example on [`DesignProblem::builder`]."
+    );
+    setter!(
+        s,
+        "Sets the leader (exosystem) matrix S (l × l). See the example on [`DesignProblem::builder`]."
+    );
+    setter!(
+        r,
+        "Sets the leader output matrix R (z × l). See the example on [`DesignProblem::builder`]."
+    );
+    setter!(
+        q,
+        "Sets the state weight Q (n × n, symmetric, default Iₙ). See the example on [`DesignProblem::builder`]."
+    );
     setter!(
         u,
-        "Sets the input weight U (m × m, symmetric positive definite, default Iₘ)."
+        "Sets the input weight U (m × m, symmetric positive definite, default Iₘ). See the example on [`DesignProblem::builder`]."
     );
 
-    /// Validates the shapes and returns the problem.
+    /// Validates the shapes and returns the problem. See the example on
+    /// [`DesignProblem::builder`].
     ///
     /// # Errors
     /// [`RegulatorError::Empty`] for a missing matrix (reported as 0 × 0) and
@@ -197,11 +236,56 @@ impl DesignProblemBuilder {
 
 impl DesignProblem {
     /// Starts a builder.
+    ///
+    /// # Example
+    /// ```
+    /// use nalgebra::DMatrix;
+    /// use paboc_regulator::{design_follower, DesignProblem};
+    ///
+    /// let a = DMatrix::from_row_slice(2, 2, &[-2.0, 1.0, 0.0, -3.0]);
+    /// let c = DMatrix::from_row_slice(2, 2, &[0.5, 1.0, 1.0, 0.5]);
+    /// let s = DMatrix::from_row_slice(2, 2, &[0.0, -2.0, 1.0, 0.0]);
+    /// let i2 = DMatrix::identity(2, 2);
+    /// // Q and U default to the identity.
+    /// let problem = DesignProblem::builder()
+    ///     .a(a.clone())
+    ///     .b(i2.clone())
+    ///     .c(c.clone())
+    ///     .s(s.clone())
+    ///     .r(i2.clone())
+    ///     .build()?;
+    /// let d = problem.design()?;
+    /// assert_eq!(d, design_follower(&a, &i2, &c, &s, &i2, &i2, &i2)?);
+    /// assert!(d.riccati_residual <= 1e-12 && d.regulator_residual <= 1e-12);
+    /// // A + BK is Hurwitz.
+    /// assert!(d.closed_loop_eigenvalues.iter().all(|&(re, _)| re < 0.0));
+    /// // Explicit weights give a different, still stabilizing, design.
+    /// let d3 = DesignProblem::builder()
+    ///     .a(a).b(i2.clone()).c(c).s(s).r(i2.clone())
+    ///     .q(i2.clone() * 3.0)
+    ///     .u(i2)
+    ///     .build()?
+    ///     .design()?;
+    /// assert!(d3.k != d.k && d3.closed_loop_eigenvalues.iter().all(|&(re, _)| re < 0.0));
+    ///
+    /// // A missing matrix or a wrong shape is an error, not a panic.
+    /// assert!(DesignProblem::builder().build().is_err());
+    /// let bad = DesignProblem::builder()
+    ///     .a(DMatrix::identity(2, 2))
+    ///     .b(DMatrix::identity(3, 1))
+    ///     .c(DMatrix::identity(1, 2))
+    ///     .s(DMatrix::zeros(1, 1))
+    ///     .r(DMatrix::identity(1, 1))
+    ///     .build();
+    /// assert!(bad.is_err());
+    /// # Ok::<(), paboc_regulator::RegulatorError>(())
+    /// ```
     pub fn builder() -> DesignProblemBuilder {
         DesignProblemBuilder::default()
     }
 
-    /// Runs [`design_follower`] on the problem.
+    /// Runs [`design_follower`] on the problem. See the example on
+    /// [`DesignProblem::builder`].
     ///
     /// # Errors
     /// As [`design_follower`].

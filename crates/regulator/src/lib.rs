@@ -42,6 +42,10 @@
 //!
 //! # References
 //!
+//! * The paper: Wang, Rajabinezhad, Zhang, Zuo, "Cyber-physical Defense for
+//!   Heterogeneous Multi-agent Systems Against Exponentially Unbounded Attacks
+//!   on Signed Digraphs", IEEE TNSE 2025 (arXiv:2501.00990): Assumptions 4–5,
+//!   Lemma 3, the gain design of Sections III–IV and the case-study table.
 //! * Regulator equations: B. A. Francis, "The linear multivariable regulator
 //!   problem", SIAM J. Control Optim. 15 (1977); solved here by the Kronecker
 //!   (vectorised) formulation with an SVD.

@@ -60,6 +60,31 @@ pub(crate) fn regulator_residual(
 /// # Errors
 /// Shape errors naming the matrix, [`RegulatorError::RankCondition`] when
 /// Assumption 5 fails.
+///
+/// # Example
+/// ```
+/// use nalgebra::DMatrix;
+/// use paboc_regulator::solve_regulator_equations;
+///
+/// // Follower 1 of the paper's case study tracking the oscillator S.
+/// let a = DMatrix::from_row_slice(2, 2, &[-2.0, 1.0, 0.0, -3.0]);
+/// let b = DMatrix::identity(2, 2);
+/// let c = DMatrix::from_row_slice(2, 2, &[0.5, 1.0, 1.0, 0.5]);
+/// let s = DMatrix::from_row_slice(2, 2, &[0.0, -2.0, 1.0, 0.0]);
+/// let r = DMatrix::identity(2, 2);
+/// let sol = solve_regulator_equations(&a, &b, &c, &s, &r)?;
+/// assert!(sol.unique); // m = z = 2
+/// assert!(sol.residual <= 1e-12);
+/// // The equations themselves, to rounding:
+/// assert!((&a * &sol.pi + &b * &sol.gamma - &sol.pi * &s).amax() < 1e-12);
+/// assert!((&c * &sol.pi - &r).amax() < 1e-12);
+///
+/// // Scalar check by hand: a = 1, b = c = r = 1, s = 0 gives Π = 1, Γ = −1.
+/// let one = DMatrix::from_element(1, 1, 1.0);
+/// let sol = solve_regulator_equations(&one, &one, &one, &DMatrix::zeros(1, 1), &one)?;
+/// assert!((sol.pi[(0, 0)] - 1.0).abs() < 1e-14 && (sol.gamma[(0, 0)] + 1.0).abs() < 1e-14);
+/// # Ok::<(), paboc_regulator::RegulatorError>(())
+/// ```
 pub fn solve_regulator_equations(
     a: &DMatrix<f64>,
     b: &DMatrix<f64>,

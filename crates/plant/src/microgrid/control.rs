@@ -29,6 +29,19 @@ impl PiGains {
     /// [`PlantError::InvalidParameter`] unless both are finite and > 0 (the
     /// integral action is what makes the droop law hold exactly in steady
     /// state).
+    ///
+    /// # Example
+    /// ```
+    /// use paboc_plant::microgrid::PiGains;
+    ///
+    /// let g = PiGains::new(2.0, 4.0)?;
+    /// assert_eq!((g.kp(), g.ki(), g.tracking_time()), (2.0, 4.0, Some(0.5))); // T_t = k_p/k_i
+    /// let plain = g.with_tracking_time(None)?;
+    /// assert_eq!(plain.tracking_time(), None);
+    /// assert!(g.with_tracking_time(Some(-1.0)).is_err());
+    /// assert!(PiGains::new(2.0, 0.0).is_err()); // integral action is required
+    /// # Ok::<(), paboc_plant::PlantError>(())
+    /// ```
     pub fn new(kp: f64, ki: f64) -> Result<Self, PlantError> {
         check_param("proportional gain k_p", kp, true)?;
         check_param("integral gain k_i", ki, true)?;
@@ -40,6 +53,7 @@ impl PiGains {
     }
 
     /// Replaces the anti-windup tracking time (`None`: no anti-windup).
+    /// See the example on [`PiGains::new`].
     ///
     /// # Errors
     /// [`PlantError::InvalidParameter`] if `Some(T_t)` is not finite and > 0.
@@ -52,14 +66,17 @@ impl PiGains {
     }
 
     /// Proportional gain k_p.
+    /// See the example on [`PiGains::new`].
     pub fn kp(&self) -> f64 {
         self.kp
     }
     /// Integral gain k_i.
+    /// See the example on [`PiGains::new`].
     pub fn ki(&self) -> f64 {
         self.ki
     }
     /// Anti-windup tracking time T_t (`None`: anti-windup off).
+    /// See the example on [`PiGains::new`].
     pub fn tracking_time(&self) -> Option<f64> {
         self.tracking_time
     }
@@ -158,6 +175,33 @@ impl PrimaryControl {
     /// [`PlantError::InvalidParameter`] if V_ref is not finite and > 0 or
     /// R_vir not finite and ≥ 0; [`PlantError::InvalidCurrentLimits`] unless
     /// i_min < i_max, both finite.
+    ///
+    /// # Example
+    /// ```
+    /// use paboc_plant::microgrid::{BuckConverter, PiGains, PrimaryControl};
+    ///
+    /// let conv = BuckConverter::new(80.0, 2.64e-3, 0.05, 2.2e-3, 60e3)?;
+    /// let (gv, gi) = (PiGains::new(2.0, 100.0)?, PiGains::new(0.1, 50.0)?);
+    /// let pc = PrimaryControl::new(48.0, 2.0, gv, gi, (-10.0, 10.0))?;
+    /// assert_eq!((pc.v_ref(), pc.r_vir(), pc.current_limits()), (48.0, 2.0, (-10.0, 10.0)));
+    /// assert_eq!((pc.voltage_gains(), pc.current_gains()), (gv, gi));
+    /// // V* = V_ref − R_vir·i_L + v_sec = 48 − 2 + 0.5; e_v = V* − v_C = 1.5.
+    /// let s = pc.signals(&conv, 1.0, 45.0, 0.0, 0.0, 0.5);
+    /// assert_eq!((s.v_star, s.voltage_error), (46.5, 1.5));
+    /// assert_eq!(s.current_reference, 3.0); // k_p,v·e_v, inside the limits
+    /// assert_eq!((s.current_error, s.duty), (2.0, 0.2)); // k_p,i·e_i
+    /// // Nothing saturated: the integrators see the plain errors.
+    /// assert_eq!(pc.integrator_derivatives(&s), (1.5, 2.0));
+    /// // A large error saturates i_ref at 10 A; back-calculation pulls z_v back.
+    /// let s = pc.signals(&conv, 0.0, 30.0, 0.0, 0.0, 0.0);
+    /// assert_eq!((s.current_reference_command, s.current_reference), (36.0, 10.0));
+    /// assert!(pc.integrator_derivatives(&s).0 < s.voltage_error);
+    /// // Switching anti-windup off leaves the plain integrator.
+    /// let off = pc.clone().with_gains(gv.with_tracking_time(None)?, gi);
+    /// assert_eq!(off.integrator_derivatives(&s).0, s.voltage_error);
+    /// assert!(PrimaryControl::new(48.0, 2.0, gv, gi, (10.0, -10.0)).is_err());
+    /// # Ok::<(), paboc_plant::PlantError>(())
+    /// ```
     pub fn new(
         v_ref: f64,
         r_vir: f64,
@@ -187,6 +231,27 @@ impl PrimaryControl {
     /// [`PlantError::InvalidParameter`] for a bandwidth that is not finite
     /// and > 0, a zero ratio below 1, f_ci ≥ f_sw/2 (outside the averaged
     /// model's validity) or f_cv ≥ f_ci; the errors of [`Self::new`].
+    ///
+    /// # Example
+    /// ```
+    /// use paboc_plant::microgrid::{BuckConverter, PrimaryControl, PrimaryDesign};
+    /// use std::f64::consts::PI;
+    ///
+    /// let conv = BuckConverter::new(80.0, 2.64e-3, 0.05, 2.2e-3, 60e3)?;
+    /// let d = PrimaryDesign::default(); // f_ci = 1 kHz, z_i = 10, f_cv = 150 Hz, z_v = 3
+    /// let pc = PrimaryControl::design(&conv, 48.0, 2.0, (-12.0, 12.0), &d)?;
+    /// // k_p,i = ω_ci·L/V_in, k_i,i = k_p,i·ω_ci/z_i; k_p,v = ω_cv·C, k_i,v = k_p,v·ω_cv/z_v.
+    /// let (wci, wcv) = (2.0 * PI * 1000.0, 2.0 * PI * 150.0);
+    /// let kpi = wci * 2.64e-3 / 80.0;
+    /// assert!((pc.current_gains().kp() - kpi).abs() < 1e-15);
+    /// assert!((pc.current_gains().ki() - kpi * wci / 10.0).abs() < 1e-9);
+    /// assert!((pc.voltage_gains().kp() - wcv * 2.2e-3).abs() < 1e-15);
+    /// assert!((pc.voltage_gains().ki() - wcv * 2.2e-3 * wcv / 3.0).abs() < 1e-9);
+    /// // A current loop at or above f_sw/2 is outside the averaged model: rejected.
+    /// let fast = PrimaryDesign { current_bandwidth_hz: 30e3, ..d };
+    /// assert!(PrimaryControl::design(&conv, 48.0, 2.0, (-12.0, 12.0), &fast).is_err());
+    /// # Ok::<(), paboc_plant::PlantError>(())
+    /// ```
     pub fn design(
         converter: &BuckConverter,
         v_ref: f64,
@@ -238,6 +303,7 @@ impl PrimaryControl {
     }
 
     /// Replaces the gains (e.g. to switch anti-windup off in one loop).
+    /// See the example on [`PrimaryControl::new`].
     pub fn with_gains(mut self, voltage: PiGains, current: PiGains) -> Self {
         self.voltage = voltage;
         self.current = current;
@@ -245,22 +311,27 @@ impl PrimaryControl {
     }
 
     /// Reference voltage V_ref (V).
+    /// See the example on [`PrimaryControl::new`].
     pub fn v_ref(&self) -> f64 {
         self.v_ref
     }
     /// Virtual (droop) resistance R_vir (Ω).
+    /// See the example on [`PrimaryControl::new`].
     pub fn r_vir(&self) -> f64 {
         self.r_vir
     }
     /// Outer voltage-loop gains.
+    /// See the example on [`PrimaryControl::new`].
     pub fn voltage_gains(&self) -> PiGains {
         self.voltage
     }
     /// Inner current-loop gains.
+    /// See the example on [`PrimaryControl::new`].
     pub fn current_gains(&self) -> PiGains {
         self.current
     }
     /// Current-reference limits (i_min, i_max) (A).
+    /// See the example on [`PrimaryControl::new`].
     pub fn current_limits(&self) -> (f64, f64) {
         (self.i_min, self.i_max)
     }
@@ -268,6 +339,7 @@ impl PrimaryControl {
     /// The primary layer's signals for inductor current `i_l`, capacitor
     /// voltage `v_c`, integrator states `z_v`, `z_i` and secondary correction
     /// `v_sec`. Allocation-free.
+    /// See the example on [`PrimaryControl::new`].
     #[inline]
     pub fn signals(
         &self,
@@ -296,6 +368,7 @@ impl PrimaryControl {
     }
 
     /// Integrator derivatives (ż_v, ż_i) for the given signals.
+    /// See the example on [`PrimaryControl::new`].
     #[inline]
     pub fn integrator_derivatives(&self, s: &ControlSignals) -> (f64, f64) {
         (

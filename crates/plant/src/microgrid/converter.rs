@@ -52,6 +52,29 @@ impl BuckConverter {
     /// # Errors
     /// [`PlantError::InvalidParameter`] if V_in, L, C or f_sw is not finite
     /// and positive, or R_s is not finite and non-negative.
+    ///
+    /// # Example
+    /// ```
+    /// use paboc_plant::{BuckConverter, Dynamics};
+    ///
+    /// // The case study's converter: 80 V, 2.64 mH with 0.05 Ω, 2.2 mF, 60 kHz.
+    /// let c = BuckConverter::new(80.0, 2.64e-3, 0.05, 2.2e-3, 60e3)?.with_duty_limits(0.05, 0.95)?;
+    /// assert_eq!((c.v_in(), c.inductance(), c.series_resistance()), (80.0, 2.64e-3, 0.05));
+    /// assert_eq!((c.capacitance(), c.switching_frequency()), (2.2e-3, 60e3));
+    /// assert_eq!(c.duty_limits(), (0.05, 0.95));
+    /// assert_eq!((c.saturate_duty(1.2), c.saturate_duty(0.5), c.saturate_duty(f64::NAN)), (0.95, 0.5, 0.05));
+    /// // L·di/dt = d·V_in − R_s·i_L − v_C, C·dv/dt = i_L − i_out.
+    /// let (di, dv) = c.averaged_derivative(2.0, 40.0, 0.5, 1.0);
+    /// assert!((di - (40.0 - 0.1 - 40.0) / 2.64e-3).abs() < 1e-9);
+    /// assert!((dv - 1.0 / 2.2e-3).abs() < 1e-9);
+    /// // As an open-loop Dynamics model, u = [d_cmd, i_out] with the duty saturated.
+    /// let mut dx = [0.0; 2];
+    /// c.derivative(0.0, &[2.0, 40.0], &[2.0, 1.0], &mut dx); // d_cmd = 2 → 0.95
+    /// assert!((dx[0] - (0.95 * 80.0 - 0.1 - 40.0) / 2.64e-3).abs() < 1e-9);
+    /// assert!(BuckConverter::new(80.0, 0.0, 0.05, 2.2e-3, 60e3).is_err()); // L > 0
+    /// assert!(c.with_duty_limits(0.9, 0.1).is_err());
+    /// # Ok::<(), paboc_plant::PlantError>(())
+    /// ```
     pub fn new(
         v_in: f64,
         inductance: f64,
@@ -76,6 +99,7 @@ impl BuckConverter {
     }
 
     /// Replaces the duty limits.
+    /// See the example on [`BuckConverter::new`].
     ///
     /// # Errors
     /// [`PlantError::InvalidDutyLimits`] unless 0 ≤ d_min < d_max ≤ 1.
@@ -90,31 +114,38 @@ impl BuckConverter {
     }
 
     /// Input voltage V_in (V).
+    /// See the example on [`BuckConverter::new`].
     pub fn v_in(&self) -> f64 {
         self.v_in
     }
     /// Inductance L (H).
+    /// See the example on [`BuckConverter::new`].
     pub fn inductance(&self) -> f64 {
         self.inductance
     }
     /// Series resistance R_s of the inductor (Ω).
+    /// See the example on [`BuckConverter::new`].
     pub fn series_resistance(&self) -> f64 {
         self.series_resistance
     }
     /// Output capacitance C (F).
+    /// See the example on [`BuckConverter::new`].
     pub fn capacitance(&self) -> f64 {
         self.capacitance
     }
     /// Switching frequency (Hz); informational for the averaged model.
+    /// See the example on [`BuckConverter::new`].
     pub fn switching_frequency(&self) -> f64 {
         self.switching_frequency
     }
     /// Duty limits (d_min, d_max).
+    /// See the example on [`BuckConverter::new`].
     pub fn duty_limits(&self) -> (f64, f64) {
         (self.d_min, self.d_max)
     }
 
     /// The applied duty cycle clamp(d_cmd, d_min, d_max) (NaN maps to d_min).
+    /// See the example on [`BuckConverter::new`].
     #[inline]
     pub fn saturate_duty(&self, d_cmd: f64) -> f64 {
         if d_cmd >= self.d_max {
@@ -128,6 +159,7 @@ impl BuckConverter {
 
     /// The averaged right-hand side (di_L/dt, dv_C/dt) for an already
     /// saturated duty `d` and output current `i_out`.
+    /// See the example on [`BuckConverter::new`].
     #[inline]
     pub fn averaged_derivative(&self, i_l: f64, v_c: f64, d: f64, i_out: f64) -> (f64, f64) {
         (

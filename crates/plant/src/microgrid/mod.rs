@@ -115,6 +115,7 @@ pub struct DistributedGenerator {
 
 impl DistributedGenerator {
     /// A DG from its converter, primary control and rated current (A).
+    /// See the example on [`Microgrid::from_spec`].
     ///
     /// # Errors
     /// [`PlantError::InvalidParameter`] unless the rated current is finite
@@ -132,14 +133,17 @@ impl DistributedGenerator {
         })
     }
     /// The power stage.
+    /// See the example on [`Microgrid::from_spec`].
     pub fn converter(&self) -> &BuckConverter {
         &self.converter
     }
     /// The primary control.
+    /// See the example on [`Microgrid::from_spec`].
     pub fn control(&self) -> &PrimaryControl {
         &self.control
     }
     /// Rated current I_rated (A).
+    /// See the example on [`Microgrid::from_spec`].
     pub fn rated_current(&self) -> f64 {
         self.rated_current
     }
@@ -168,6 +172,7 @@ pub struct Microgrid {
 
 impl Microgrid {
     /// A microgrid from its network and one DG per bus.
+    /// See the example on [`Microgrid::from_spec`].
     ///
     /// # Errors
     /// [`PlantError::NoGenerators`] without DGs; [`PlantError::Dimension`]
@@ -194,6 +199,47 @@ impl Microgrid {
     /// Component errors wrapped in [`PlantError::Element`] (naming the
     /// 1-based DG, bus or line), [`PlantError::LineEndpoint`],
     /// [`PlantError::DisconnectedNetwork`], [`PlantError::NoGenerators`].
+    ///
+    /// # Example
+    /// ```
+    /// use paboc_plant::Dynamics;
+    /// use paboc_plant::microgrid::{DgState, DistributedGenerator, Microgrid, MicrogridSpec};
+    ///
+    /// let spec = MicrogridSpec::case_study();
+    /// let mg = Microgrid::from_spec(&spec)?;
+    /// assert_eq!((mg.n_dgs(), mg.network().n_buses(), mg.dgs().len()), (4, 4, 4));
+    /// assert_eq!(mg.virtual_resistances(), vec![2.0, 4.0, 4.0, 2.0]);
+    /// assert_eq!(mg.rated_currents(), vec![6.0, 3.0, 3.0, 6.0]);
+    /// let dg = &mg.dgs()[1];
+    /// assert_eq!((dg.rated_current(), dg.converter().v_in(), dg.control().r_vir()), (3.0, 80.0, 4.0));
+    /// // Layout: x[4i..4i+4] = [i_L, v_C, z_v, z_i].
+    /// assert_eq!(Microgrid::state_index(2, DgState::BusVoltage), 9);
+    /// assert_eq!((mg.n_states(), mg.n_inputs(), mg.n_outputs()), (16, 4, 8));
+    ///
+    /// // At the primary steady state ẋ = 0 and the droop law holds: v = V_ref − R_vir·I.
+    /// let v_sec = [0.0; 4];
+    /// let ss = mg.steady_state_primary(&v_sec)?;
+    /// assert!(ss.residual <= 1e-10);
+    /// let x = mg.primary_steady_state_state(&v_sec)?;
+    /// let (v, i) = (mg.bus_voltages(&x), mg.inductor_currents(&x));
+    /// for k in 0..4 {
+    ///     assert!((v[k] - (48.0 - mg.virtual_resistances()[k] * i[k])).abs() < 1e-9);
+    ///     assert!((v[k] - ss.bus_voltages[k]).abs() < 1e-12 && (i[k] - ss.currents[k]).abs() < 1e-12);
+    ///     assert!(mg.control_signals(k, &x, &v_sec).voltage_error.abs() < 1e-9);
+    /// }
+    /// let mut dx = vec![0.0; 16];
+    /// mg.derivative(0.0, &x, &v_sec, &mut dx);
+    /// assert!(dx.iter().all(|d| d.abs() < 1e-6));
+    ///
+    /// // The same microgrid from its parts.
+    /// let dgs: Vec<DistributedGenerator> = mg.dgs().to_vec();
+    /// let again = Microgrid::new(mg.network().clone(), dgs.clone())?;
+    /// assert_eq!(again, mg);
+    /// assert!(Microgrid::new(mg.network().clone(), dgs[..3].to_vec()).is_err()); // 3 DGs, 4 buses
+    /// assert!(DistributedGenerator::new(dg.converter().clone(), dg.control().clone(), 0.0).is_err());
+    /// assert!(mg.steady_state_primary(&[0.0; 3]).is_err());
+    /// # Ok::<(), paboc_plant::PlantError>(())
+    /// ```
     pub fn from_spec(spec: &MicrogridSpec) -> Result<Self, PlantError> {
         if spec.dgs.is_empty() {
             return Err(PlantError::NoGenerators);
@@ -252,39 +298,47 @@ impl Microgrid {
     }
 
     /// Number of DGs N (= buses).
+    /// See the example on [`Microgrid::from_spec`].
     pub fn n_dgs(&self) -> usize {
         self.dgs.len()
     }
     /// The network.
+    /// See the example on [`Microgrid::from_spec`].
     pub fn network(&self) -> &DcNetwork {
         &self.network
     }
     /// The DGs, DG i on bus i.
+    /// See the example on [`Microgrid::from_spec`].
     pub fn dgs(&self) -> &[DistributedGenerator] {
         &self.dgs
     }
     /// Virtual resistances R_vir,i (Ω).
+    /// See the example on [`Microgrid::from_spec`].
     pub fn virtual_resistances(&self) -> Vec<f64> {
         self.dgs.iter().map(|d| d.control.r_vir()).collect()
     }
     /// Rated currents I_rated,i (A).
+    /// See the example on [`Microgrid::from_spec`].
     pub fn rated_currents(&self) -> Vec<f64> {
         self.dgs.iter().map(|d| d.rated_current).collect()
     }
 
     /// Index of state `which` of DG `dg` (0-based) in the state vector.
+    /// See the example on [`Microgrid::from_spec`].
     #[inline]
     pub fn state_index(dg: usize, which: DgState) -> usize {
         STATES_PER_DG * dg + which as usize
     }
 
     /// Bus voltages v_C,i from a state vector.
+    /// See the example on [`Microgrid::from_spec`].
     pub fn bus_voltages(&self, x: &[f64]) -> Vec<f64> {
         (0..self.n_dgs())
             .map(|i| x[Self::state_index(i, DgState::BusVoltage)])
             .collect()
     }
     /// Inductor currents i_L,i from a state vector.
+    /// See the example on [`Microgrid::from_spec`].
     pub fn inductor_currents(&self, x: &[f64]) -> Vec<f64> {
         (0..self.n_dgs())
             .map(|i| x[Self::state_index(i, DgState::InductorCurrent)])
@@ -293,6 +347,7 @@ impl Microgrid {
 
     /// The primary-layer signals of DG `dg` (0-based) at state `x` with
     /// secondary corrections `u` (allocation-free).
+    /// See the example on [`Microgrid::from_spec`].
     #[inline]
     pub fn control_signals(&self, dg: usize, x: &[f64], u: &[f64]) -> ControlSignals {
         let o = STATES_PER_DG * dg;
@@ -321,6 +376,7 @@ impl Microgrid {
 
     /// The droop steady state with ideal voltage tracking, v = V_ref −
     /// R_vir I + v_sec and I = G v, by LU of (I + R_vir G).
+    /// See the example on [`Microgrid::from_spec`].
     ///
     /// # Errors
     /// [`PlantError::Dimension`] / [`PlantError::NonFiniteVector`] for a bad
@@ -398,6 +454,7 @@ impl Microgrid {
     /// The state x at the primary steady state (see
     /// [`Self::steady_state_primary`]), with integrators z_v,i = I_i/k_i,v
     /// and z_i,i = d_i/k_i,i so that ẋ = 0 there.
+    /// See the example on [`Microgrid::from_spec`].
     ///
     /// # Errors
     /// Those of [`Self::steady_state_primary`].

@@ -50,6 +50,29 @@ impl DcNetwork {
     /// - [`PlantError::DisconnectedNetwork`] if the lines do not connect all
     ///   buses (naming the number of islands and the first bus, 1-based, not
     ///   connected to bus 1).
+    ///
+    /// # Example
+    /// ```
+    /// use paboc_plant::microgrid::{DcNetwork, Line};
+    ///
+    /// // Bus 1 —0.5 Ω— bus 2 —1 Ω— bus 3; loads 10 Ω, none, 5 Ω.
+    /// let lines = vec![
+    ///     Line { from: 0, to: 1, resistance: 0.5 },
+    ///     Line { from: 1, to: 2, resistance: 1.0 },
+    /// ];
+    /// let net = DcNetwork::new(vec![Some(10.0), None, Some(5.0)], lines.clone())?;
+    /// assert_eq!((net.n_buses(), net.lines(), net.load_resistances()[1]), (3, &lines[..], None));
+    /// assert_eq!(net.islands(), vec![vec![0, 1, 2]]);
+    /// let g = net.conductance_matrix();
+    /// assert!((g[(0, 0)] - 2.1).abs() < 1e-15 && g[(0, 1)] == -2.0 && (g[(2, 2)] - 1.2).abs() < 1e-15);
+    /// // i_out = G v: at equal voltages the lines carry nothing, only the loads draw.
+    /// let mut i_out = [0.0; 3];
+    /// net.output_currents(&[1.0, 1.0, 1.0], &mut i_out);
+    /// assert!((i_out[0] - 0.1).abs() < 1e-15 && i_out[1].abs() < 1e-15 && (i_out[2] - 0.2).abs() < 1e-15);
+    /// // Without the second line bus 3 is an island: rejected.
+    /// assert!(DcNetwork::new(vec![Some(10.0), None, Some(5.0)], lines[..1].to_vec()).is_err());
+    /// # Ok::<(), paboc_plant::PlantError>(())
+    /// ```
     pub fn new(load_resistance: Vec<Option<f64>>, lines: Vec<Line>) -> Result<Self, PlantError> {
         let n = load_resistance.len();
         if n == 0 {
@@ -121,20 +144,24 @@ impl DcNetwork {
     }
 
     /// Number of buses.
+    /// See the example on [`DcNetwork::new`].
     pub fn n_buses(&self) -> usize {
         self.load_conductance.len()
     }
     /// Load resistances (`None`: no load).
+    /// See the example on [`DcNetwork::new`].
     pub fn load_resistances(&self) -> &[Option<f64>] {
         &self.load_resistance
     }
     /// The lines, as given.
+    /// See the example on [`DcNetwork::new`].
     pub fn lines(&self) -> &[Line] {
         &self.lines
     }
 
     /// The connected components (0-based buses, each sorted, ordered by
     /// their smallest bus). A valid network has exactly one.
+    /// See the example on [`DcNetwork::new`].
     pub fn islands(&self) -> Vec<Vec<usize>> {
         let n = self.n_buses();
         let mut seen = vec![false; n];
@@ -163,6 +190,7 @@ impl DcNetwork {
     }
 
     /// The nodal conductance matrix G (n × n, S).
+    /// See the example on [`DcNetwork::new`].
     pub fn conductance_matrix(&self) -> DMatrix<f64> {
         let n = self.n_buses();
         let mut g = DMatrix::from_diagonal(&nalgebra::DVector::from_column_slice(
@@ -192,6 +220,7 @@ impl DcNetwork {
     }
 
     /// Writes i_out = G v into `i_out` (lengths n). Allocation-free.
+    /// See the example on [`DcNetwork::new`].
     pub fn output_currents(&self, v: &[f64], i_out: &mut [f64]) {
         debug_assert!(v.len() == self.n_buses() && i_out.len() == self.n_buses());
         for (bus, out) in i_out.iter_mut().enumerate() {

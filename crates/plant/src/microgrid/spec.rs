@@ -77,6 +77,7 @@ impl MicrogridSpec {
     /// with 0.05 Ω, C = 2.2 mF, 60 kHz), I_rated = (6, 3, 3, 6) A, R_vir =
     /// (2, 4, 4, 2) Ω, a 10 Ω load per bus, ring 1–2–3–4–1 of 0.1 Ω lines,
     /// V_ref = 48 V, default primary design.
+    /// See the examples on [`Microgrid::from_spec`](super::Microgrid::from_spec) and the [module docs](super).
     pub fn case_study() -> Self {
         let dg = |rated_current: f64, r_vir: f64| DgSpec {
             v_in: 80.0,
