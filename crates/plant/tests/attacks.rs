@@ -27,16 +27,21 @@ fn assert_close(got: &[f64], want: &[f64], rel: f64) {
     }
 }
 
-/// Values below computed independently (Python, math.exp):
-/// 2.3e^{0.96}, −1.7e^{2.16}, 2.3e^{1.2}, −1.7e^{2.7}.
-#[test]
-fn paper_attack_on_follower_1() {
-    let g = EuFdi::new(
+/// The paper's actuator attack on follower 1: γ = (2.3e^{0.12t}, −1.7e^{0.27t}) from 8 s.
+fn paper_attack_1() -> EuFdi {
+    EuFdi::new(
         vec![2.3, -1.7],
         vec![0.12, 0.27],
         Window::from_onset(8.0).unwrap(),
     )
-    .unwrap();
+    .unwrap()
+}
+
+/// Values below computed independently (Python, math.exp):
+/// 2.3e^{0.96}, −1.7e^{2.16}, 2.3e^{1.2}, −1.7e^{2.7}.
+#[test]
+fn paper_attack_on_follower_1() {
+    let g = paper_attack_1();
     assert_eq!(g.time_origin(), TimeOrigin::Absolute);
     assert_eq!(eval(&g, 7.99), vec![0.0, 0.0]);
     assert_close(
@@ -274,14 +279,20 @@ fn random_walk_values_and_continuity() {
     assert_eq!(eval(&g, 25.0), eval(&g, 20.0));
     // Continuity: on a linear interpolant |W(t+δ) − W(t)| ≤ max node jump·δ/h.
     let h = g.step();
+    // The increments W(tₖ₊₁) − W(tₖ) over 1500 grid steps from t = 5.
+    let increments: Vec<[f64; 2]> = (0..1500)
+        .map(|k| {
+            let (a, b) = (
+                eval(&g, 5.0 + k as f64 * h),
+                eval(&g, 5.0 + (k + 1) as f64 * h),
+            );
+            [b[0] - a[0], b[1] - a[1]]
+        })
+        .collect();
     let mut max_jump = [0.0f64; 2];
-    for k in 0..1500 {
-        let (a, b) = (
-            eval(&g, 5.0 + k as f64 * h),
-            eval(&g, 5.0 + (k + 1) as f64 * h),
-        );
+    for d in &increments {
         for j in 0..2 {
-            max_jump[j] = max_jump[j].max((b[j] - a[j]).abs());
+            max_jump[j] = max_jump[j].max(d[j].abs());
         }
     }
     let delta = 1e-7;
@@ -294,13 +305,9 @@ fn random_walk_values_and_continuity() {
     }
     // Increment statistics: σ√h per step (1500 samples: ±~4% standard error).
     let mut s2 = [0.0; 2];
-    for k in 0..1500 {
-        let (a, b) = (
-            eval(&g, 5.0 + k as f64 * h),
-            eval(&g, 5.0 + (k + 1) as f64 * h),
-        );
+    for d in &increments {
         for j in 0..2 {
-            s2[j] += (b[j] - a[j]).powi(2);
+            s2[j] += d[j].powi(2);
         }
     }
     let std = [(s2[0] / 1500.0).sqrt(), (s2[1] / 1500.0).sqrt()];
@@ -385,12 +392,7 @@ fn validation_errors() {
 
 #[test]
 fn bound_hints_hand_computed() {
-    let g = EuFdi::new(
-        vec![2.3, -1.7],
-        vec![0.12, 0.27],
-        Window::from_onset(8.0).unwrap(),
-    )
-    .unwrap();
+    let g = paper_attack_1();
     assert_eq!(g.bound_hint(0.0, 7.9), Some(0.0));
     // sup over [0, 10] is at t = 10: 1.7e^{2.7}.
     let b = g.bound_hint(0.0, 10.0).unwrap();

@@ -149,27 +149,19 @@ fn shape_errors_name_the_matrix() {
         }
     ));
     assert!(e.to_string().contains("expected 2 × m"), "{e}");
-    let e = LtiFollower::new(
-        DMatrix::zeros(2, 2),
-        DMatrix::zeros(2, 1),
-        DMatrix::zeros(1, 3),
-    )
-    .unwrap_err();
-    assert!(matches!(e, PlantError::Shape { matrix: "C", .. }));
-    let e = LtiFollower::new(
-        DMatrix::zeros(0, 0),
-        DMatrix::zeros(0, 1),
-        DMatrix::zeros(1, 0),
-    )
-    .unwrap_err();
-    assert!(matches!(e, PlantError::Shape { matrix: "A", .. }));
-    let e = LtiFollower::new(
-        DMatrix::zeros(2, 2),
-        DMatrix::zeros(2, 0),
-        DMatrix::zeros(1, 2),
-    )
-    .unwrap_err();
-    assert!(matches!(e, PlantError::Shape { matrix: "B", .. }));
+    // (shape of A, B, C) → the matrix named in the error.
+    for (a, b, c, name) in [
+        ((2, 2), (2, 1), (1, 3), "C"),
+        ((0, 0), (0, 1), (1, 0), "A"),
+        ((2, 2), (2, 0), (1, 2), "B"),
+    ] {
+        let z = |(rows, cols): (usize, usize)| DMatrix::zeros(rows, cols);
+        let e = LtiFollower::new(z(a), z(b), z(c)).unwrap_err();
+        assert!(
+            matches!(e, PlantError::Shape { matrix, .. } if matrix == name),
+            "{name}: {e}"
+        );
+    }
     let e = Exosystem::new(DMatrix::zeros(2, 2), DMatrix::zeros(2, 3)).unwrap_err();
     assert!(matches!(e, PlantError::Shape { matrix: "R", .. }));
 }

@@ -11,33 +11,23 @@ use criterion::{BenchmarkId, Criterion, criterion_group, criterion_main};
 use nalgebra::DMatrix;
 use paboc_regulator::solve_care;
 
-struct SplitMix64(u64);
-
-impl SplitMix64 {
-    fn uniform(&mut self) -> f64 {
-        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        z ^= z >> 31;
-        ((z >> 11) as f64) * (1.0 / (1u64 << 53) as f64) * 2.0 - 1.0
-    }
-}
+use paboc_numeric::SplitMix64;
 
 /// (A, B, Q, U) of the shared bench system of order n.
 fn bench_system(n: usize) -> (DMatrix<f64>, DMatrix<f64>, DMatrix<f64>, DMatrix<f64>) {
-    let mut g = SplitMix64(0x5EED_0000 + n as u64);
+    // `range(-1, 1)` = ((z >> 11)·2⁻⁵³)·2 − 1 bit for bit, as in time_care.py.
+    let mut g = SplitMix64::new(0x5EED_0000 + n as u64);
     let m = (n / 4).max(1);
     let mut a = DMatrix::zeros(n, n);
     for i in 0..n {
         for j in 0..n {
-            a[(i, j)] = g.uniform();
+            a[(i, j)] = g.range(-1.0, 1.0);
         }
     }
     let mut b = DMatrix::zeros(n, m);
     for i in 0..n {
         for j in 0..m {
-            b[(i, j)] = g.uniform();
+            b[(i, j)] = g.range(-1.0, 1.0);
         }
     }
     (a, b, DMatrix::identity(n, n), DMatrix::identity(m, m))

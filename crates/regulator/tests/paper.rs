@@ -12,6 +12,31 @@ fn s() -> DMatrix<f64> {
     mat([[0.0, -2.0], [1.0, 0.0]])
 }
 
+/// The case study's design of a follower (A, B, C) against the leaders' S, R = I,
+/// with Q = 3I and U = I.
+fn design(a: DMatrix<f64>, b: DMatrix<f64>, c: DMatrix<f64>) -> FollowerDesign {
+    let (n, m) = (a.nrows(), b.ncols());
+    design_follower(
+        &a,
+        &b,
+        &c,
+        &s(),
+        &DMatrix::identity(2, 2),
+        &(DMatrix::identity(n, n) * 3.0),
+        &DMatrix::identity(m, m),
+    )
+    .unwrap()
+}
+
+/// Followers 1 and 2 of the case study.
+fn design_1_2() -> FollowerDesign {
+    design(
+        mat([[-2.0, 1.0], [0.0, -3.0]]),
+        DMatrix::identity(2, 2),
+        mat([[0.5, 1.0], [1.0, 0.5]]),
+    )
+}
+
 fn assert_table(name: &str, got: &DMatrix<f64>, want: &DMatrix<f64>) {
     assert_eq!(got.shape(), want.shape(), "{name} shape");
     for i in 0..want.nrows() {
@@ -53,16 +78,7 @@ fn check_common(d: &FollowerDesign) {
 
 #[test]
 fn followers_1_2() {
-    let d = design_follower(
-        &mat([[-2.0, 1.0], [0.0, -3.0]]),
-        &DMatrix::identity(2, 2),
-        &mat([[0.5, 1.0], [1.0, 0.5]]),
-        &s(),
-        &DMatrix::identity(2, 2),
-        &(DMatrix::identity(2, 2) * 3.0),
-        &DMatrix::identity(2, 2),
-    )
-    .unwrap();
+    let d = design_1_2();
     check_common(&d);
     assert_table("Pi", &d.pi, &mat([[-0.67, 1.33], [1.33, -0.67]]));
     assert_table("Gamma", &d.gamma, &mat([[-1.33, 4.67], [3.33, -4.67]]));
@@ -72,16 +88,11 @@ fn followers_1_2() {
 
 #[test]
 fn followers_3_4() {
-    let d = design_follower(
-        &mat([[-1.0, 0.0], [0.0, -2.0]]),
-        &mat([[0.5, 1.0], [1.0, 0.5]]),
-        &mat([[1.0, 0.5], [0.5, 1.0]]),
-        &s(),
-        &DMatrix::identity(2, 2),
-        &(DMatrix::identity(2, 2) * 3.0),
-        &DMatrix::identity(2, 2),
-    )
-    .unwrap();
+    let d = design(
+        mat([[-1.0, 0.0], [0.0, -2.0]]),
+        mat([[0.5, 1.0], [1.0, 0.5]]),
+        mat([[1.0, 0.5], [0.5, 1.0]]),
+    );
     check_common(&d);
     assert_table("Pi", &d.pi, &mat([[1.33, -0.67], [-0.67, 1.33]]));
     assert_table("Gamma", &d.gamma, &mat([[-0.44, 7.56], [0.89, -7.11]]));
@@ -91,16 +102,11 @@ fn followers_3_4() {
 
 #[test]
 fn followers_5_6() {
-    let d = design_follower(
-        &mat([[-1.0, 0.0, 0.0], [0.0, -2.0, 0.0], [0.0, 0.0, -3.0]]),
-        &mat([[1.0, 0.0], [0.0, 1.0], [1.0, 0.0]]),
-        &mat([[1.0, 0.0, -1.0], [0.0, 1.0, 1.0]]),
-        &s(),
-        &DMatrix::identity(2, 2),
-        &(DMatrix::identity(3, 3) * 3.0),
-        &DMatrix::identity(2, 2),
-    )
-    .unwrap();
+    let d = design(
+        mat([[-1.0, 0.0, 0.0], [0.0, -2.0, 0.0], [0.0, 0.0, -3.0]]),
+        mat([[1.0, 0.0], [0.0, 1.0], [1.0, 0.0]]),
+        mat([[1.0, 0.0, -1.0], [0.0, 1.0, 1.0]]),
+    );
     check_common(&d);
     assert_table(
         "Pi",
@@ -119,16 +125,7 @@ fn followers_5_6() {
 
 #[test]
 fn design_serialises_with_cli_keys() {
-    let d = design_follower(
-        &mat([[-2.0, 1.0], [0.0, -3.0]]),
-        &DMatrix::identity(2, 2),
-        &mat([[0.5, 1.0], [1.0, 0.5]]),
-        &s(),
-        &DMatrix::identity(2, 2),
-        &(DMatrix::identity(2, 2) * 3.0),
-        &DMatrix::identity(2, 2),
-    )
-    .unwrap();
+    let d = design_1_2();
     let v = serde_json::to_value(&d).unwrap();
     for key in [
         "Pi",

@@ -9,16 +9,15 @@ use paboc_regulator::{
 use proptest::prelude::*;
 use proptest::test_runner::{Config, FileFailurePersistence, RngSeed};
 
-struct SplitMix64(u64);
+/// Random matrices from the project's seeded generator (entries uniform on [−1, 1)).
+struct Gen(paboc_numeric::SplitMix64);
 
-impl SplitMix64 {
+impl Gen {
+    fn new(seed: u64) -> Self {
+        Self(paboc_numeric::SplitMix64::new(seed))
+    }
     fn next(&mut self) -> f64 {
-        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        z ^= z >> 31;
-        ((z >> 11) as f64) * (1.0 / (1u64 << 53) as f64) * 2.0 - 1.0
+        self.0.range(-1.0, 1.0)
     }
     fn matrix(&mut self, r: usize, c: usize) -> DMatrix<f64> {
         DMatrix::from_fn(r, c, |_, _| self.next())
@@ -51,7 +50,7 @@ fn is_hurwitz(m: &DMatrix<f64>) -> bool {
 }
 
 fn check_care(n: usize, m: usize, seed: u64) -> Result<(), TestCaseError> {
-    let mut g = SplitMix64(seed);
+    let mut g = Gen::new(seed);
     let a = g.matrix(n, n) * (2.0 / (n as f64).sqrt());
     let b = g.matrix(n, m);
     let q = g.spd(n);
@@ -89,7 +88,7 @@ proptest! {
         // m = z + extra ≥ z; random systems satisfy Assumption 5 generically.
         let m = z + extra;
         prop_assume!(n >= z);
-        let mut g = SplitMix64(seed);
+        let mut g = Gen::new(seed);
         let a = g.matrix(n, n);
         let b = g.matrix(n, m);
         let c = g.matrix(z, n);
@@ -107,7 +106,7 @@ proptest! {
 /// Block-diagonal system whose last block (a real unstable mode or an unstable
 /// complex pair) is not reached by B, then hidden by a similarity transform.
 fn hidden_mode(n1: usize, complex: bool, seed: u64) -> (DMatrix<f64>, DMatrix<f64>, Complex<f64>) {
-    let mut g = SplitMix64(seed);
+    let mut g = Gen::new(seed);
     let k = if complex { 2 } else { 1 };
     let n = n1 + k;
     let m = 1 + n1 / 3;
@@ -265,7 +264,7 @@ fn non_unique_regulator_solution_is_minimum_norm() {
     // m = 2 > z = 1: a family of solutions. The minimum-norm one is orthogonal to
     // the null space of the vectorised operator, built here independently with
     // nalgebra's Kronecker product.
-    let mut g = SplitMix64(11);
+    let mut g = Gen::new(11);
     let (n, m, z, l) = (3, 2, 1, 2);
     let a = g.matrix(n, n);
     let b = g.matrix(n, m);
