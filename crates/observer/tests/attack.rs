@@ -136,6 +136,22 @@ fn true_xi_norm(g: &SignedDigraph, t: f64, y: &[f64]) -> f64 {
     acc.sqrt()
 }
 
+/// The resilient (gain exp ϑ) and the standard (gain ϑ) observer, q = 1, on the
+/// same attacked network.
+fn simulate_both(masked: bool) -> (Summary, Summary) {
+    let res = simulate(
+        &ResilientObserver::new(s_matrix(), 1.0).unwrap(),
+        masked,
+        f64::exp,
+    );
+    let std = simulate(
+        &StandardObserver::new(s_matrix(), 1.0).unwrap(),
+        masked,
+        |th| th,
+    );
+    (res, std)
+}
+
 fn simulate<O: DistributedObserver>(obs: &O, masked: bool, gain: fn(f64) -> f64) -> Summary {
     let g = graph();
     // The paper's masks (paper.md tuning).
@@ -244,16 +260,7 @@ fn check_standard_diverges(s: &Summary) {
 
 #[test]
 fn resilient_bounded_standard_diverges_unmasked() {
-    let res = simulate(
-        &ResilientObserver::new(s_matrix(), 1.0).unwrap(),
-        false,
-        f64::exp,
-    );
-    let std = simulate(
-        &StandardObserver::new(s_matrix(), 1.0).unwrap(),
-        false,
-        |th| th,
-    );
+    let (res, std) = simulate_both(false);
     eprintln!("unmasked resilient: {res:?}\nunmasked standard:  {std:?}");
     // Attack-free phase, max ‖ξ‖ over [7, 8): measured 8.6e-3 (resilient) and
     // 0.124 (standard, still converging: its gain ϑ stays near 1.5).
@@ -269,16 +276,7 @@ fn resilient_bounded_standard_diverges_unmasked() {
 
 #[test]
 fn resilient_bounded_standard_diverges_masked() {
-    let res = simulate(
-        &ResilientObserver::new(s_matrix(), 1.0).unwrap(),
-        true,
-        f64::exp,
-    );
-    let std = simulate(
-        &StandardObserver::new(s_matrix(), 1.0).unwrap(),
-        true,
-        |th| th,
-    );
+    let (res, std) = simulate_both(true);
     eprintln!("masked resilient: {res:?}\nmasked standard:  {std:?}");
     check_resilient_bounded(&res);
     check_standard_diverges(&std);
