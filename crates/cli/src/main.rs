@@ -94,6 +94,10 @@ enum Command {
         /// Data files and summary only, no figures.
         #[arg(long)]
         no_figures: bool,
+        /// Run even when an assumption check fails (the failures are
+        /// recorded in summary.json as `failed_checks`).
+        #[arg(long)]
+        allow_failed_checks: bool,
     },
     /// Eavesdropper study: reconstruct leaders' x_r(0) and followers' ζ_j from
     /// the masked transmissions over windows [0, T] (docs/privacy.md).
@@ -150,6 +154,10 @@ enum Command {
         /// Data files and summaries only, no figures.
         #[arg(long)]
         no_figures: bool,
+        /// Run even when an assumption check fails (the failures are
+        /// recorded in each summary.json as `failed_checks`).
+        #[arg(long)]
+        allow_failed_checks: bool,
     },
     /// Time our whole process (`run --protocol proposed --no-figures`) against
     /// the SciPy peer on this machine; print medians, ratios and agreement.
@@ -313,6 +321,9 @@ fn dispatch(cli: Cli) -> Result<u8, Failure> {
                         })
                         .collect();
                     outln!("  eig(A + BK) = {}", eig.join(", "));
+                    for w in &d.warnings {
+                        outln!("  warning: {}", w.message);
+                    }
                     outln!(
                         "  residuals: Riccati {:.2e}, regulator {:.2e}{}",
                         d.riccati_residual,
@@ -333,13 +344,16 @@ fn dispatch(cli: Cli) -> Result<u8, Failure> {
             t_end,
             out,
             no_figures,
+            allow_failed_checks,
         } => {
             let s = load(scenario.as_deref())?;
+            let failed_checks = checks_first(&s, allow_failed_checks)?;
             let designs = design_all(&s).map_err(|e| Failure {
                 code: 1,
                 error: e.into(),
             })?;
             let mut cfg = RunConfig::new(protocol.map_or(s.simulation.protocol, Protocol::from));
+            cfg.failed_checks = failed_checks;
             cfg.t_end = t_end;
             cfg.out_dir = Some(out.clone());
             cfg.progress = std::io::stderr().is_terminal();
@@ -391,13 +405,16 @@ fn dispatch(cli: Cli) -> Result<u8, Failure> {
             t_end,
             out,
             no_figures,
+            allow_failed_checks,
         } => {
             let s = load(scenario.as_deref())?;
+            let failed_checks = checks_first(&s, allow_failed_checks)?;
             let designs = design_all(&s).map_err(|e| Failure {
                 code: 1,
                 error: e.into(),
             })?;
             let mut cfg = RunConfig::new(Protocol::Proposed);
+            cfg.failed_checks = failed_checks;
             cfg.t_end = t_end;
             cfg.progress = std::io::stderr().is_terminal();
             cfg.stop = Some(stop_flag());
@@ -586,6 +603,12 @@ fn print_report(s: &Scenario, r: &AssumptionReport) {
             );
         }
     }
+    for w in &r.warnings {
+        let who = w
+            .agent
+            .map_or_else(String::new, |a| format!(" [follower {a}]"));
+        outln!("  [WARN] {}{who}: {}", w.assumption, w.message);
+    }
     outln!(
         "{}",
         if r.holds() {
@@ -594,4 +617,42 @@ fn print_report(s: &Scenario, r: &AssumptionReport) {
             "some checks FAILED"
         }
     );
+}
+
+/// The assumption checks `run` and `compare` do first: refuses (exit 1,
+/// each failed check with its witness on stderr) unless `allow`, which
+/// returns the failures for summary.json.
+fn checks_first(s: &Scenario, allow: bool) -> Result<Vec<String>, Failure> {
+    let report = assumption_report(s);
+    let failed: Vec<String> = report
+        .items
+        .iter()
+        .filter(|c| !c.holds)
+        .map(|c| {
+            let who = c
+                .agent
+                .map_or_else(String::new, |a| format!(" [follower {a}]"));
+            format!("{}{who}: {}", c.name, c.detail)
+        })
+        .collect();
+    for w in &report.warnings {
+        eprintln!("warning: {}", w.message);
+    }
+    if failed.is_empty() || allow {
+        for f in &failed {
+            eprintln!("warning: check failed (--allow-failed-checks): {f}");
+        }
+        return Ok(failed);
+    }
+    for f in &failed {
+        eprintln!("[FAIL] {f}");
+    }
+    Err(Failure {
+        code: 1,
+        error: anyhow::anyhow!(
+            "{} assumption check(s) failed (listed above; `paboc check` prints the report); \
+             not simulating. Pass --allow-failed-checks to run anyway",
+            failed.len()
+        ),
+    })
 }

@@ -46,7 +46,9 @@ fn check_fails_with_exit_1_on_an_unbalanced_graph() {
     let text = String::from_utf8_lossy(&out.stdout);
     assert_eq!(out.status.code(), Some(1), "{text}");
     assert!(
-        text.contains("not balanced: cycle with negative sign product"),
+        text.contains(
+            "not balanced: semicycle (edge directions ignored) with negative sign product"
+        ),
         "{text}"
     );
 }

@@ -9,8 +9,9 @@
 //!
 //! The test is one breadth-first search over the underlying undirected
 //! multigraph propagating σ_j = sgn(a) σ_i along every edge, O(N + |E|). A
-//! conflicting edge closes a cycle of negative sign product with the two
-//! BFS-tree paths to their lowest common ancestor: that cycle is the witness.
+//! conflicting edge closes a semicycle (a cycle of the undirected graph, edge
+//! directions ignored) of negative sign product with the two BFS-tree paths
+//! to their lowest common ancestor: that semicycle is the witness.
 //! Pinning signs play no part in Definition 1; whether each leader's pins
 //! agree with the bipartition (the equality case of the corrected Lemma 4) is
 //! reported separately by [`Bipartition::pinning_agreement`].
@@ -30,7 +31,7 @@ use std::fmt;
 pub enum StructuralBalance {
     /// Definition 1 holds: the bipartition and its signature.
     Balanced(Bipartition),
-    /// Definition 1 fails: a cycle with negative sign product.
+    /// Definition 1 fails: a semicycle (directions ignored) with negative sign product.
     Unbalanced(ImbalanceWitness),
 }
 
@@ -237,8 +238,9 @@ pub struct PinningAgreement {
     pub conflict: Option<(PinningEdge, PinningEdge)>,
 }
 
-/// A cycle of the underlying undirected follower graph whose sign product is
-/// negative: the proof that Definition 1 fails.
+/// A semicycle (a cycle of the underlying undirected follower graph: edge
+/// directions ignored) whose sign product is negative: the proof that
+/// Definition 1 fails.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct ImbalanceWitness {
     /// The cycle's vertices v₀, v₁, …, v_{k−1} (0-based, distinct); the cycle
@@ -265,7 +267,10 @@ impl ImbalanceWitness {
 
 impl fmt::Display for ImbalanceWitness {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        write!(f, "cycle with negative sign product through edges ")?;
+        write!(
+            f,
+            "semicycle (edge directions ignored) with negative sign product through edges "
+        )?;
         for (t, e) in self.edges.iter().enumerate() {
             if t > 0 {
                 write!(f, ", ")?;

@@ -306,20 +306,28 @@ impl MMatrixReport {
             out.push("ΣΦ̄ is not a Z-matrix".to_owned());
         }
         if !a.eigenvalues_positive() {
-            out.push(format!(
-                "ΣΦ̄ has an eigenvalue with real part {:?} ≤ tolerance",
-                a.min_real_eigenvalue
-            ));
+            out.push(match a.min_real_eigenvalue {
+                Some(re) => format!(
+                    "ΣΦ̄ has an eigenvalue with real part {re:.3e} ≤ tolerance {:.3e}",
+                    a.eigenvalue_tolerance
+                ),
+                None => "ΣΦ̄: the eigensolver did not converge".to_owned(),
+            });
         }
         if !a.nonsingular {
             out.push(
                 "ΣΦ̄ is singular (Assumption 1 fails or the matrix is ill-conditioned)".to_owned(),
             );
         } else if !a.inverse_nonnegative() {
-            out.push(format!(
-                "(ΣΦ̄)⁻¹ has a negative entry {:?}",
-                a.min_inverse_entry
-            ));
+            out.push(match a.min_inverse_entry {
+                Some(e) => format!(
+                    "(ΣΦ̄)⁻¹ has a negative entry {:.3e} at ({}, {}) (1-based)",
+                    e.value,
+                    e.row + 1,
+                    e.col + 1
+                ),
+                None => "(ΣΦ̄)⁻¹ could not be formed".to_owned(),
+            });
         }
         if !self.sum.twin_ok() {
             out.push("ΣΦ̄ ≠ Q(ΣΦʳ)Q".to_owned());
@@ -355,7 +363,9 @@ impl MMatrixReport {
 
 impl SignedDigraph {
     /// Checks the corrected Lemma 2 (see the [module docs](crate::lemma2)).
-    /// Never fails: every outcome is reported. Cost O(M·N³) (dense).
+    /// Never fails: every outcome is reported. Cost O(M·N³) time and O(N²)
+    /// memory (dense): for large N use the sparse
+    /// [`SignedDigraph::m_matrix_certificate`].
     #[must_use]
     pub fn m_matrix_report(&self) -> MMatrixReport {
         let balance = self.structural_balance();

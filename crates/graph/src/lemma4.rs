@@ -31,7 +31,8 @@
 //!
 //! # Tolerances
 //! The solve uses LU with partial pivoting on the dense ΣΦʳ (no explicit
-//! inverse). Its normwise backward error
+//! inverse) up to [`SPARSE_LEMMA_MIN`](crate::SPARSE_LEMMA_MIN) followers and
+//! faer's sparse LU above ([`crate::sparse`]). Its normwise backward error
 //! ‖ΣΦʳ·X − B‖_∞ / (‖ΣΦʳ‖_∞‖X‖_∞ + ‖B‖_∞) must be ≤ c·n·ε (c = 100), else
 //! [`GraphError::IllConditioned`]. The bound Σ_r|W_ir| ≤ 1 is checked with
 //! slack c·n·ε·κ, where κ = ‖ΣΦʳ‖_∞·‖(ΣΦ̄)⁻¹1‖_∞ ≥ κ_∞(ΣΦʳ) is a rigorous
@@ -206,9 +207,39 @@ fn rows<S: serde::Serializer>(m: &DMatrix<f64>, s: S) -> Result<S::Ok, S::Error>
     seq.end()
 }
 
+/// The sparse path: X = (ΣΦʳ)⁻¹·rhs, its normwise backward error and the
+/// condition bound ‖ΣΦʳ‖_∞·‖(ΣΦ̄)⁻¹1‖_∞; `None` when a factorisation fails.
+fn sparse_solves(g: &SignedDigraph, rhs: &DMatrix<f64>) -> Option<(DMatrix<f64>, f64, f64)> {
+    use crate::sparse::{norm_inf_mat, norm_inf_sparse, sparse_mul, sparse_solve};
+    let (n, k) = (rhs.nrows(), rhs.ncols());
+    let a = g.phi_sum_sparse();
+    let b = faer::Mat::<f64>::from_fn(n, k, |i, j| rhs[(i, j)]);
+    let x = sparse_solve(&a, &b)?;
+    let ax = sparse_mul(&a, &x);
+    let res = faer::Mat::<f64>::from_fn(n, k, |i, j| ax[(i, j)] - b[(i, j)]);
+    let an = norm_inf_sparse(&a);
+    let denom = an * norm_inf_mat(&x) + norm_inf_mat(&b);
+    let residual = if denom > 0.0 {
+        norm_inf_mat(&res) / denom
+    } else {
+        0.0
+    };
+    let ones = faer::Mat::<f64>::from_fn(n, 1, |_, _| 1.0);
+    let z = sparse_solve(&g.phi_abs_sum_sparse(), &ones)?;
+    let zmax = (0..n).map(|i| z[(i, 0)].abs()).fold(0.0, f64::max);
+    Some((
+        DMatrix::from_fn(n, k, |i, j| x[(i, j)]),
+        residual,
+        an * zmax,
+    ))
+}
+
 impl SignedDigraph {
     /// The corrected Lemma 4: W = (ΣΦʳ)⁻¹[G_1·1, …, G_M·1] with its checks
-    /// and hull coefficients (see the [module docs](crate::lemma4)). Dense, O(N³).
+    /// and hull coefficients (see the [module docs](crate::lemma4)). Dense LU
+    /// (O(N³)) up to [`SPARSE_LEMMA_MIN`](crate::SPARSE_LEMMA_MIN) followers,
+    /// sparse LU of ΣΦʳ and ΣΦ̄ (faer, [`crate::sparse`]) above, with the same
+    /// backward-error and condition-bound checks.
     ///
     /// # Errors
     /// [`GraphError::Unreachable`] when Assumption 1 fails (ΣΦʳ is then
@@ -236,36 +267,39 @@ impl SignedDigraph {
                 rhs[(i, 2 * m + r)] = (-g).max(0.0);
             }
         }
-        let a = self.phi_sum();
         let ill = |residual: f64, tolerance: f64| GraphError::IllConditioned {
             what: "solving ΣΦʳ·X = [G_1·1, …, G_M·1]".to_owned(),
             residual,
             tolerance,
         };
-        let x = a
-            .clone()
-            .lu()
-            .solve(&rhs)
-            .ok_or_else(|| ill(f64::INFINITY, c))?;
-        let res = &a * &x - &rhs;
-        let denom = norm_inf(&a) * norm_inf(&x) + norm_inf(&rhs);
-        let residual = if denom > 0.0 {
-            norm_inf(&res) / denom
+        let (x, residual, condition_bound) = if n > crate::sparse::SPARSE_LEMMA_MIN {
+            sparse_solves(self, &rhs).ok_or_else(|| ill(f64::INFINITY, c))?
         } else {
-            0.0
+            let a = self.phi_sum();
+            let x = a
+                .clone()
+                .lu()
+                .solve(&rhs)
+                .ok_or_else(|| ill(f64::INFINITY, c))?;
+            let res = &a * &x - &rhs;
+            let denom = norm_inf(&a) * norm_inf(&x) + norm_inf(&rhs);
+            let residual = if denom > 0.0 {
+                norm_inf(&res) / denom
+            } else {
+                0.0
+            };
+            // ‖(ΣΦ̄)⁻¹‖_∞ = ‖(ΣΦ̄)⁻¹·1‖_∞ since (ΣΦ̄)⁻¹ ≥ 0 (abs() guards rounding).
+            let ones = DVector::from_element(n, 1.0);
+            let z = self
+                .phi_abs_sum()
+                .lu()
+                .solve(&ones)
+                .ok_or_else(|| ill(f64::INFINITY, c))?;
+            (x, residual, norm_inf(&a) * z.amax())
         };
         if residual.is_nan() || residual > c {
             return Err(ill(residual, c));
         }
-
-        // ‖(ΣΦ̄)⁻¹‖_∞ = ‖(ΣΦ̄)⁻¹·1‖_∞ since (ΣΦ̄)⁻¹ ≥ 0 (abs() guards rounding).
-        let ones = DVector::from_element(n, 1.0);
-        let z = self
-            .phi_abs_sum()
-            .lu()
-            .solve(&ones)
-            .ok_or_else(|| ill(f64::INFINITY, c))?;
-        let condition_bound = norm_inf(&a) * z.amax();
         let bound_tolerance = c * condition_bound.max(1.0);
 
         let w = x.columns(0, m).into_owned();

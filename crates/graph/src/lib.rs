@@ -19,7 +19,7 @@
 //!   followers split into V₁ ∪ V₂ with a_ij ≥ 0 inside and ≤ 0 across sides,
 //!   iff Ā = QAQ for Q = diag(σ), σ_i = ±1, iff every cycle of the underlying
 //!   undirected graph has a positive sign product. Decided in O(N + |E|);
-//!   otherwise a negative cycle is returned as the witness.
+//!   otherwise a negative semicycle (edge directions ignored) is returned as the witness.
 //!   References: Harary (1953), Michigan Math. J. 2; Altafini (2013), IEEE TAC 58.
 //! * **Assumption 1** (reachability, [`reachability`]): every follower has a
 //!   directed path from some leader; O(N + |E|) graph search.
@@ -95,6 +95,7 @@ pub mod lemma4;
 mod lists;
 pub mod matrices;
 pub mod reachability;
+pub mod sparse;
 
 pub use balance::{Bipartition, ImbalanceWitness, PinningAgreement, StructuralBalance};
 pub use digraph::{FollowerEdge, PinningEdge, SignedDigraph, SignedDigraphBuilder};
@@ -103,6 +104,7 @@ pub use lemma2::{Entry, LeaderMMatrix, MMatrixReport, MatrixCheck, PhiPair};
 pub use lemma4::{ContainmentWeights, HullCoefficients};
 pub use matrices::sparse_to_dense;
 pub use reachability::Reachability;
+pub use sparse::{LeaderCertificate, MMatrixCertificate, PositivityCertificate, SPARSE_LEMMA_MIN};
 
 /// Formats 0-based follower indices as the paper's 1-based label set, e.g. `{1, 4}`.
 fn label_set(followers: &[usize]) -> String {

@@ -7,9 +7,10 @@ use serde::Serialize;
 
 use crate::RegulatorError;
 use crate::checks::{
-    STABILITY_RTOL, check_detectable_named, check_nonempty, check_shape, check_square,
-    check_stabilizable, symmetrized,
+    STABILITY_RTOL, check_nonempty, check_shape, check_square, check_stabilizable,
+    eigenvalues_desc, symmetrized,
 };
+use crate::scaling::{pow2_near, spectral_radius, symplectic_balance};
 
 /// Largest number of matrix-sign-function iterations before
 /// [`RegulatorError::NoConvergence`].
@@ -24,6 +25,19 @@ pub const NEWTON_TARGET: f64 = 1e-14;
 /// A solution whose relative residual exceeds this after refinement is
 /// reported as [`RegulatorError::NoConvergence`] instead of being returned.
 pub const ACCEPT_RESIDUAL: f64 = 1e-8;
+/// Largest condition number λ_max/λ_min of U accepted
+/// ([`RegulatorError::IllConditioned`] above it): G = BU⁻¹Bᵀ would carry less
+/// than about four significant digits.
+pub const MAX_WEIGHT_CONDITION: f64 = 1e12;
+/// A Hamiltonian eigenvalue μ with |Re μ| ≤ `AXIS_RTOL` · ‖H_bal‖_F is on the
+/// imaginary axis: no stabilizing solution exists
+/// ([`RegulatorError::HamiltonianAxisEigenvalue`]).
+pub const AXIS_RTOL: f64 = 1e-10;
+/// When the sign iteration or the verification of its result fails and the
+/// Hamiltonian has an eigenvalue with |Re μ| ≤ `AXIS_SUSPECT_RTOL` · ‖H_bal‖_F
+/// (e.g. a defective axis eigenvalue split by rounding), that eigenvalue is
+/// reported as the cause.
+pub const AXIS_SUSPECT_RTOL: f64 = 1e-6;
 /// Order of the Hamiltonian (2n) from which the sign iteration uses faer's LU
 /// instead of nalgebra's (measured crossover, see docs/regulator.md).
 pub const FAER_LU_THRESHOLD: usize = 16;
@@ -41,6 +55,9 @@ pub struct CareSolution {
     pub sign_iterations: usize,
     /// Newton–Kleinman refinement steps taken.
     pub newton_iterations: usize,
+    /// Spectral abscissa (largest real part of an eigenvalue) of the closed
+    /// loop A − BU⁻¹BᵀP, always computed and verified negative.
+    pub closed_loop_abscissa: f64,
 }
 
 /// Residual matrix and relative residual of P; `w` = L⁻¹Bᵀ with U = LLᵀ, so
@@ -84,6 +101,53 @@ pub fn care_residual(
     Ok(residual(a, &w, &q, p).1)
 }
 
+/// Smallest eigenvalue of a symmetric matrix with a unit eigenvector, and the
+/// largest eigenvalue.
+pub(crate) fn eig_extremes(m: &DMatrix<f64>) -> (f64, Vec<f64>, f64) {
+    let eig = m.clone().symmetric_eigen();
+    let (k, min) = eig
+        .eigenvalues
+        .iter()
+        .enumerate()
+        .fold(
+            (0, f64::INFINITY),
+            |acc, (i, &v)| if v < acc.1 { (i, v) } else { acc },
+        );
+    let max = eig
+        .eigenvalues
+        .iter()
+        .copied()
+        .fold(f64::NEG_INFINITY, f64::max);
+    (
+        min,
+        eig.eigenvectors.column(k).iter().copied().collect(),
+        max,
+    )
+}
+
+/// Checks that the symmetric U is positive definite and well conditioned.
+pub(crate) fn check_weight_u(u: &DMatrix<f64>) -> Result<(), RegulatorError> {
+    let (min, vec, max) = eig_extremes(u);
+    if min.is_nan() || min <= 0.0 {
+        return Err(RegulatorError::NotPositiveDefinite {
+            name: "U",
+            min_eigenvalue: min,
+            eigenvector: vec,
+        });
+    }
+    let condition = max / min;
+    if !(condition <= MAX_WEIGHT_CONDITION) {
+        return Err(RegulatorError::IllConditioned {
+            name: "U",
+            condition,
+            min_eigenvalue: min,
+            max_eigenvalue: max,
+            max_condition: MAX_WEIGHT_CONDITION,
+        });
+    }
+    Ok(())
+}
+
 /// Validates the inputs; returns the symmetrised Q and W = L⁻¹Bᵀ.
 fn prepare(
     a: &DMatrix<f64>,
@@ -99,16 +163,36 @@ fn prepare(
     check_shape("U", u, m, m)?;
     let q = symmetrized("Q", q)?;
     let u = symmetrized("U", u)?;
-    let chol = u
-        .cholesky()
-        .ok_or(RegulatorError::NotPositiveDefinite { name: "U" })?;
-    let w = chol
-        .l()
+    check_weight_u(&u)?;
+    let chol = u.clone().cholesky().ok_or_else(|| {
+        let (min, vec, _) = eig_extremes(&u);
+        RegulatorError::NotPositiveDefinite {
+            name: "U",
+            min_eigenvalue: min,
+            eigenvector: vec,
+        }
+    })?;
+    let l = chol.l();
+    let w = l
         .solve_lower_triangular(&b.transpose())
-        .ok_or(RegulatorError::Singular {
+        .ok_or_else(|| RegulatorError::Singular {
             what: "Cholesky factor of U",
+            rcond: diag_rcond(&l),
         })?;
     Ok((q, w))
+}
+
+/// min |d_ii| / max |d_ii| of a triangular matrix (a reciprocal condition estimate).
+fn diag_rcond(t: &DMatrix<f64>) -> f64 {
+    let d: Vec<f64> = (0..t.nrows().min(t.ncols()))
+        .map(|i| t[(i, i)].abs())
+        .collect();
+    let max = d.iter().copied().fold(0.0, f64::max);
+    if max == 0.0 {
+        0.0
+    } else {
+        d.iter().copied().fold(f64::INFINITY, f64::min) / max
+    }
 }
 
 /// Inverse and log|det| of a square matrix by LU with partial pivoting
@@ -156,6 +240,7 @@ fn matrix_sign(h: DMatrix<f64>) -> Result<(DMatrix<f64>, usize), RegulatorError>
     for k in 1..=MAX_SIGN_ITERATIONS {
         let (zinv, logdet) = inverse_logdet(&z).ok_or(RegulatorError::Singular {
             what: "Hamiltonian matrix (eigenvalue on the imaginary axis) in the sign iteration",
+            rcond: 0.0,
         })?;
         let c = if scaling { (logdet / nn).exp() } else { 1.0 };
         let znew = (&z * (0.5 / c)) + zinv * (0.5 * c);
@@ -252,6 +337,7 @@ fn lyapunov(a: &DMatrix<f64>, f: &DMatrix<f64>) -> Result<(DMatrix<f64>, f64), R
                 .solve(&nalgebra::DVector::from_column_slice(rhs.as_slice()))
                 .ok_or(RegulatorError::Singular {
                     what: "Lyapunov operator (eigenvalues with lambda_i + lambda_j = 0)",
+                    rcond: 0.0,
                 })?;
             for jj in 0..pl {
                 for ii in 0..pk {
@@ -273,27 +359,40 @@ fn lyapunov(a: &DMatrix<f64>, f: &DMatrix<f64>) -> Result<(DMatrix<f64>, f64), R
 /// with U symmetric positive definite and Q symmetric positive semidefinite
 /// (positive definite in the paper; then P is positive definite).
 ///
+/// A stabilizing solution exists iff (A, B) is stabilizable and the
+/// Hamiltonian H = [[A, −G], [−Q, −Aᵀ]], G = BU⁻¹Bᵀ, has no eigenvalue on
+/// the imaginary axis; exactly these two conditions are tested (detectability
+/// of (A, Q^{1/2}) is sufficient, not necessary, and not required).
+///
 /// Steps:
 /// 1. validation: shapes, finiteness, symmetry of Q and U
-///    ([`SYMMETRY_RTOL`](crate::SYMMETRY_RTOL)), Cholesky of U, Cholesky of Q
-///    (if that fails, Q must be PSD and (A, Q^{1/2}) detectable, checked by PBH
-///    on (A, Q), which has the same unobservable modes);
-/// 2. (A, B) stabilizable (PBH, [`check_stabilizable`](crate::check_stabilizable));
-/// 3. scaled matrix sign function of the Hamiltonian H = [[A, −G], [−Q, −Aᵀ]],
-///    G = BU⁻¹Bᵀ (Byers 1987), P from the least-squares (QR) solve of
-///    [Z₁₂; Z₂₂ + I] P = −[Z₁₁ + I; Z₂₁] (SLICOT SB02RD/SB02PD);
-/// 4. Newton–Kleinman refinement in correction form (Kleinman 1968; Benner &
+///    ([`SYMMETRY_RTOL`](crate::SYMMETRY_RTOL)), U positive definite with
+///    condition number ≤ [`MAX_WEIGHT_CONDITION`], Q positive semidefinite;
+/// 2. (A, B) stabilizable ([`check_stabilizable`](crate::check_stabilizable),
+///    scale-invariant);
+/// 3. scaling: Q/σ and σG with σ the power of two nearest √(‖Q‖_F/‖G‖_F),
+///    then the symplectic balancing diag(D, D⁻¹) of H (Benner 2001, as SciPy);
+///    all factors powers of two;
+/// 4. eigenvalues of the balanced H: one with |Re μ| ≤ [`AXIS_RTOL`] ·
+///    ‖H_bal‖_F is reported ([`RegulatorError::HamiltonianAxisEigenvalue`]);
+/// 5. scaled matrix sign function of the balanced H (Byers 1987), P from the
+///    least-squares (QR) solve of [Z₁₂; Z₂₂ + I] P = −[Z₁₁ + I; Z₂₁] (SLICOT
+///    SB02RD/SB02PD), undone scaling;
+/// 6. Newton–Kleinman refinement in correction form (Kleinman 1968; Benner &
 ///    Byers 1998): (A − GP)ᵀX + X(A − GP) = −Res(P), P ← P + X, solved by
 ///    Bartels–Stewart on the real Schur form, until the relative residual is
 ///    ≤ [`NEWTON_TARGET`] or stops decreasing (at most
-///    [`MAX_NEWTON_ITERATIONS`] steps).
+///    [`MAX_NEWTON_ITERATIONS`] steps);
+/// 7. the closed loop A − GP is verified Hurwitz (eigenvalues, any n), its
+///    spectral abscissa returned.
 ///
 /// # Errors
-/// Shape/symmetry/definiteness errors naming the matrix,
-/// [`RegulatorError::NotStabilizable`] / [`RegulatorError::NotDetectable`]
-/// naming the eigenvalue, [`RegulatorError::NoConvergence`] when an iteration
-/// hits its bound or the final relative residual exceeds [`ACCEPT_RESIDUAL`] or
-/// the result is not stabilizing.
+/// Shape/symmetry/definiteness/conditioning errors naming the matrix with a
+/// witness, [`RegulatorError::NotStabilizable`] naming the eigenvalue,
+/// [`RegulatorError::HamiltonianAxisEigenvalue`] naming the Hamiltonian's
+/// eigenvalue, [`RegulatorError::NotStabilizing`] naming the closed-loop
+/// eigenvalue, [`RegulatorError::NoConvergence`] when an iteration hits its
+/// bound or the final relative residual exceeds [`ACCEPT_RESIDUAL`].
 pub fn solve_care(
     a: &DMatrix<f64>,
     b: &DMatrix<f64>,
@@ -302,25 +401,66 @@ pub fn solve_care(
 ) -> Result<CareSolution, RegulatorError> {
     let (q, w) = prepare(a, b, q, u)?;
     let n = a.nrows();
-    if q.clone().cholesky().is_none() {
-        let min_eig = q.symmetric_eigenvalues().min();
-        if min_eig < -crate::SYMMETRY_RTOL * q.norm() {
-            return Err(RegulatorError::NotPositiveSemidefinite {
-                name: "Q",
-                min_eigenvalue: min_eig,
-            });
-        }
-        check_detectable_named("(A, Q^1/2)", "Q", a, &q)?;
+    let (min_eig, vec, _) = eig_extremes(&q);
+    if min_eig < -crate::SYMMETRY_RTOL * q.norm() {
+        return Err(RegulatorError::NotPositiveSemidefinite {
+            name: "Q",
+            min_eigenvalue: min_eig,
+            eigenvector: vec,
+        });
     }
     check_stabilizable(a, b)?;
 
     let g = w.tr_mul(&w);
+    let (gn, qn) = (g.norm(), q.norm());
+    let sigma = if gn > 0.0 && qn > 0.0 {
+        pow2_near((qn / gn).sqrt())
+    } else {
+        1.0
+    };
     let mut h = DMatrix::<f64>::zeros(2 * n, 2 * n);
     h.view_mut((0, 0), (n, n)).copy_from(a);
-    h.view_mut((0, n), (n, n)).copy_from(&(-&g));
-    h.view_mut((n, 0), (n, n)).copy_from(&(-&q));
+    h.view_mut((0, n), (n, n)).copy_from(&(&g * -sigma));
+    h.view_mut((n, 0), (n, n)).copy_from(&(&q * (-1.0 / sigma)));
     h.view_mut((n, n), (n, n)).copy_from(&(-a.transpose()));
-    let (z, sign_iterations) = matrix_sign(h)?;
+    // diag(D, D⁻¹) H diag(D⁻¹, D): entry (i, j) times s_i / s_j.
+    let d = symplectic_balance(&h);
+    let sc: Vec<f64> = d.iter().copied().chain(d.iter().map(|x| 1.0 / x)).collect();
+    for j in 0..2 * n {
+        for i in 0..2 * n {
+            h[(i, j)] *= sc[i] / sc[j];
+        }
+    }
+    let hnorm = h.norm();
+    let axis = eigenvalues_desc(&h)
+        .into_iter()
+        .map(|mu| {
+            (
+                mu,
+                if hnorm > 0.0 {
+                    mu.re.abs() / hnorm
+                } else {
+                    0.0
+                },
+            )
+        })
+        .min_by(|x, y| x.1.total_cmp(&y.1));
+    let axis_error = |tolerance: f64| {
+        axis.and_then(|(mu, rel)| {
+            (rel <= tolerance).then_some(RegulatorError::HamiltonianAxisEigenvalue {
+                re: mu.re,
+                im: mu.im,
+                relative_real_part: rel,
+                tolerance,
+            })
+        })
+    };
+    if let Some(e) = axis_error(AXIS_RTOL) {
+        return Err(e);
+    }
+    // A failure from here on with a near-axis eigenvalue is blamed on it.
+    let blame = |e: RegulatorError| axis_error(AXIS_SUSPECT_RTOL).unwrap_or(e);
+    let (z, sign_iterations) = matrix_sign(h).map_err(blame)?;
 
     let mut lhs = DMatrix::<f64>::zeros(2 * n, n);
     lhs.view_mut((0, 0), (n, n))
@@ -337,29 +477,32 @@ pub fn solve_care(
         rhs[(i, i)] -= 1.0;
     }
     let qr = lhs.qr();
-    let mut p =
-        qr.r()
-            .solve_upper_triangular(&qr.q().tr_mul(&rhs))
-            .ok_or(RegulatorError::Singular {
+    let r = qr.r();
+    let ps = r
+        .solve_upper_triangular(&qr.q().tr_mul(&rhs))
+        .ok_or_else(|| {
+            blame(RegulatorError::Singular {
                 what: "stable invariant subspace basis [Z12; Z22 + I]",
-            })?;
+                rcond: diag_rcond(&r),
+            })
+        })?;
+    // Undo the scalings: P = σ D P̂ D.
+    let mut p = DMatrix::from_fn(n, n, |i, j| sigma * d[i] * ps[(i, j)] * d[j]);
     p = (&p + p.transpose()) * 0.5;
 
     let (mut res, mut rel) = residual(a, &w, &q, &p);
     let mut newton_iterations = 0;
-    let mut stable_checked = false;
-    let thresh = -STABILITY_RTOL * a.norm().max(1.0);
+    let thresh = |ev: &[nalgebra::Complex<f64>]| -STABILITY_RTOL * spectral_radius(ev);
     while rel > NEWTON_TARGET && newton_iterations < MAX_NEWTON_ITERATIONS {
         let ak = a - w.tr_mul(&(&w * &p));
-        let (x, max_re) = lyapunov(&ak, &(-&res))?;
-        if max_re >= thresh {
-            return Err(RegulatorError::NoConvergence {
+        let (x, max_re) = lyapunov(&ak, &(-&res)).map_err(blame)?;
+        if max_re >= -STABILITY_RTOL * ak.norm() {
+            return Err(blame(RegulatorError::NoConvergence {
                 method: "Newton-Kleinman (iterate not stabilizing)",
                 iterations: newton_iterations,
                 residual: rel,
-            });
+            }));
         }
-        stable_checked = true;
         let pn = &p + x;
         let (resn, reln) = residual(a, &w, &q, &pn);
         newton_iterations += 1;
@@ -370,33 +513,30 @@ pub fn solve_care(
         res = resn;
         rel = reln;
     }
-    if !stable_checked {
-        // The sign-function solution is stabilizing by construction; the
-        // eigenvalue check is cheap only for small n, where it is done.
-        if n <= 64 {
-            let ak = a - w.tr_mul(&(&w * &p));
-            let ev = crate::checks::eigenvalues_desc(&ak);
-            if ev.first().is_some_and(|l| l.re >= thresh) {
-                return Err(RegulatorError::NoConvergence {
-                    method: "matrix sign function (solution not stabilizing)",
-                    iterations: sign_iterations,
-                    residual: rel,
-                });
-            }
-        }
+    // The closed loop is verified for every n.
+    let acl = a - w.tr_mul(&(&w * &p));
+    let ev = eigenvalues_desc(&acl);
+    let worst = ev.first().copied().unwrap_or_default();
+    if !(worst.re < thresh(&ev)) {
+        return Err(blame(RegulatorError::NotStabilizing {
+            what: "A - BU^-1B^T P",
+            re: worst.re,
+            im: worst.im,
+        }));
     }
     if rel.is_nan() || rel > ACCEPT_RESIDUAL {
-        return Err(RegulatorError::NoConvergence {
+        return Err(blame(RegulatorError::NoConvergence {
             method: "Newton-Kleinman",
             iterations: newton_iterations,
             residual: rel,
-        });
+        }));
     }
     Ok(CareSolution {
         p,
         residual: rel,
         sign_iterations,
         newton_iterations,
+        closed_loop_abscissa: worst.re,
     })
 }
 

@@ -1,8 +1,10 @@
 //! Input validation and the structural checks of Assumptions 4 and 5.
 
 use nalgebra::{Complex, DMatrix};
+use serde::Serialize;
 
 use crate::RegulatorError;
+use crate::scaling::{balance_diag, columns_to, rows_div, ruiz, similarity};
 
 /// Relative tolerance of every numerical rank decision: a singular value σᵢ counts
 /// towards the rank when σᵢ > `RANK_RTOL` · σ_max of the tested matrix.
@@ -13,8 +15,26 @@ pub const RANK_RTOL: f64 = 1e-10;
 pub const SYMMETRY_RTOL: f64 = 1e-10;
 
 /// An eigenvalue λ of A counts as "not stable" (Re λ ≥ 0 in the PBH tests) when
-/// Re λ ≥ −`STABILITY_RTOL` · max(1, ‖A‖_F).
+/// Re λ ≥ −`STABILITY_RTOL` · |λ| − 100 ε ‖A_bal‖_F (A_bal: A balanced by a
+/// diagonal similarity), a threshold that scales with A and does not depend on
+/// the units of the states.
 pub const STABILITY_RTOL: f64 = 1e-10;
+
+/// A simple eigenvalue λ of A is uncontrollable when its controllability
+/// measure max_j |wᴴb_j| / Σ_k |w_k||b_kj| (w the left eigenvector, b_j the
+/// columns of B) is at most `MODE_RTOL`. The measure is invariant under
+/// A → αA, B → BT_in (diagonal T_in) and every diagonal state similarity.
+pub const MODE_RTOL: f64 = 1e-8;
+
+/// Eigenvalues of A closer than `CLUSTER_RTOL` · ‖A_bal‖_F to another one are
+/// treated as a cluster (possibly a multiple or defective eigenvalue) and
+/// decided by the controllability staircase instead of the eigenvector test.
+pub const CLUSTER_RTOL: f64 = 1e-5;
+
+/// Assumption 5 nearly fails (a warning, [`NearTransmissionZero`]) when a
+/// transmission zero of (A, B, C) lies within `NEAR_ZERO_RTOL` ·
+/// max(‖A_bal‖_F, ‖S‖_F) of an eigenvalue of S.
+pub const NEAR_ZERO_RTOL: f64 = 1e-6;
 
 pub(crate) fn check_shape(
     name: &'static str,
@@ -59,6 +79,7 @@ fn check_finite(name: &'static str, m: &DMatrix<f64>) -> Result<(), RegulatorErr
                     name,
                     row: i,
                     col: j,
+                    value: m[(i, j)],
                 });
             }
         }
@@ -99,19 +120,6 @@ pub(crate) fn complex_rank(m: DMatrix<Complex<f64>>) -> usize {
 
 fn to_complex(m: &DMatrix<f64>) -> DMatrix<Complex<f64>> {
     m.map(|x| Complex::new(x, 0.0))
-}
-
-/// rank [A − λI, B] computed in complex arithmetic (SVD).
-pub(crate) fn pbh_rank(a: &DMatrix<f64>, b: &DMatrix<f64>, lambda: Complex<f64>) -> usize {
-    let n = a.nrows();
-    let m = b.ncols();
-    let mut mat = DMatrix::<Complex<f64>>::zeros(n, n + m);
-    mat.view_mut((0, 0), (n, n)).copy_from(&to_complex(a));
-    for i in 0..n {
-        mat[(i, i)] -= lambda;
-    }
-    mat.view_mut((0, n), (n, m)).copy_from(&to_complex(b));
-    complex_rank(mat)
 }
 
 /// Eigenvalues of a real square matrix, sorted deterministically: by real part
@@ -237,25 +245,139 @@ pub(crate) fn uncontrollable_block(a: &DMatrix<f64>, b: &DMatrix<f64>) -> DMatri
     }
 }
 
-/// The first uncontrollable mode of (A, B) that is not stable, if any:
-/// (λ, rank [A − λI, B]).
-fn unstabilizable_mode(a: &DMatrix<f64>, b: &DMatrix<f64>) -> Option<(Complex<f64>, usize)> {
-    let block = uncontrollable_block(a, b);
-    let thresh = -STABILITY_RTOL * a.norm().max(1.0);
-    eigenvalues_desc(&block)
-        .into_iter()
-        .find(|l| l.re >= thresh)
-        .map(|l| (l, pbh_rank(a, b, l)))
+/// An uncontrollable mode that is not stable, with its witness.
+struct Mode {
+    lambda: Complex<f64>,
+    rank: usize,
+    measure: f64,
+}
+
+/// Controllability measure of a simple eigenvalue λ of A: w the left
+/// singular vector of A − λI of the smallest singular value (the left
+/// eigenvector), measure max_j |wᴴb_j| / Σ_k |w_k||b_kj| (0 when every product
+/// w_k b_kj vanishes). Exactly invariant under diagonal state similarities.
+fn mode_measure(a: &DMatrix<f64>, b: &DMatrix<f64>, lambda: Complex<f64>) -> f64 {
+    let n = a.nrows();
+    let mut m = to_complex(a);
+    for i in 0..n {
+        m[(i, i)] -= lambda;
+    }
+    let svd = m.svd(true, false);
+    let Some(u) = svd.u else {
+        return 0.0;
+    };
+    let k = svd
+        .singular_values
+        .iter()
+        .enumerate()
+        .fold(
+            (0, f64::INFINITY),
+            |acc, (i, &s)| if s < acc.1 { (i, s) } else { acc },
+        )
+        .0;
+    let w = u.column(k);
+    let mut best = 0.0_f64;
+    for j in 0..b.ncols() {
+        let mut dot = Complex::new(0.0, 0.0);
+        let mut den = 0.0;
+        for i in 0..n {
+            dot += w[i].conj() * b[(i, j)];
+            den += w[i].norm() * b[(i, j)].abs();
+        }
+        if den > 0.0 {
+            best = best.max(dot.norm() / den);
+        }
+    }
+    best
+}
+
+/// σ_min / σ_max of a complex matrix (0 for a zero matrix).
+fn relative_sigma_min(m: DMatrix<Complex<f64>>, k: usize) -> f64 {
+    let mut sv: Vec<f64> = m.singular_values().iter().copied().collect();
+    sv.sort_by(|x, y| y.total_cmp(x));
+    let smax = sv.first().copied().unwrap_or(0.0);
+    if smax == 0.0 || k == 0 {
+        return 0.0;
+    }
+    sv.get(k - 1).copied().unwrap_or(0.0) / smax
+}
+
+/// The first uncontrollable mode of (A, B) that is not stable, if any.
+///
+/// A is balanced by a diagonal similarity (powers of two, exact), B's rows
+/// follow. Each not-stable eigenvalue that is simple (no other eigenvalue
+/// within [`CLUSTER_RTOL`] · ‖A_bal‖_F) is decided by [`mode_measure`]; the
+/// eigenvalues of a cluster by the orthogonal staircase on (A_bal, B̂), B̂ the
+/// columns of B_bal scaled to ‖A_bal‖_F, with rank decisions at
+/// [`RANK_RTOL`] relative.
+fn unstabilizable_mode(a: &DMatrix<f64>, b: &DMatrix<f64>) -> Option<Mode> {
+    let n = a.nrows();
+    let d = balance_diag(a);
+    let ab = similarity(a, &d);
+    let bb = rows_div(b, &d);
+    let anorm = ab.norm();
+    let ev = eigenvalues_desc(&ab);
+    let eps_abs = 100.0 * f64::EPSILON * anorm;
+    let radius = CLUSTER_RTOL * anorm;
+    let bhat = columns_to(&bb, if anorm > 0.0 { anorm } else { 1.0 });
+    let mut block_ev: Option<Vec<Complex<f64>>> = None;
+    for (i, l) in ev.iter().enumerate() {
+        if l.re < -(STABILITY_RTOL * l.norm()) - eps_abs {
+            continue;
+        }
+        let clustered = ev
+            .iter()
+            .enumerate()
+            .any(|(j, m)| j != i && (m - l).norm() <= radius);
+        if !clustered {
+            let measure = mode_measure(&ab, &bb, *l);
+            if measure <= MODE_RTOL {
+                return Some(Mode {
+                    lambda: *l,
+                    rank: n - 1,
+                    measure,
+                });
+            }
+        } else {
+            let blk =
+                block_ev.get_or_insert_with(|| eigenvalues_desc(&uncontrollable_block(&ab, &bhat)));
+            if blk
+                .iter()
+                .any(|m| (m - l).norm() <= 10.0 * radius.max(eps_abs))
+            {
+                let mut mat = DMatrix::<Complex<f64>>::zeros(n, n + b.ncols());
+                mat.view_mut((0, 0), (n, n)).copy_from(&to_complex(&ab));
+                for k in 0..n {
+                    mat[(k, k)] -= *l;
+                }
+                mat.view_mut((0, n), (n, b.ncols()))
+                    .copy_from(&to_complex(&bhat));
+                let measure = relative_sigma_min(mat.clone(), n);
+                return Some(Mode {
+                    lambda: *l,
+                    rank: complex_rank(mat).min(n - 1),
+                    measure,
+                });
+            }
+        }
+    }
+    None
 }
 
 /// Checks that (A, B) is stabilizable (Assumption 4): every eigenvalue λ of A
 /// with Re λ ≥ 0 satisfies rank [A − λI, B] = n (PBH test).
 ///
-/// The uncontrollable modes are found with an orthogonal controllability
-/// staircase (rank decisions at [`RANK_RTOL`] relative to max(‖A‖_F, ‖B‖_F));
-/// the reported rank is the complex-SVD rank of [A − λI, B] at the offending
-/// eigenvalue. Among several offending eigenvalues the one with the largest real
-/// part is reported.
+/// The test does not depend on the units: A is first balanced by a diagonal
+/// similarity; a simple not-stable eigenvalue λ (Re λ ≥ −[`STABILITY_RTOL`]·|λ|
+/// − 100ε‖A_bal‖_F) is uncontrollable when its measure
+/// max_j |wᴴb_j| / Σ_k |w_k||b_kj| ≤ [`MODE_RTOL`] (w its left eigenvector),
+/// which is invariant under A → αA, B → BT (T diagonal) and diagonal state
+/// similarities; eigenvalues in a cluster (within [`CLUSTER_RTOL`]) are
+/// decided by an orthogonal controllability staircase on the balanced pair
+/// with B's columns scaled to ‖A_bal‖_F (rank decisions at [`RANK_RTOL`]).
+/// Among several offending eigenvalues the one with the largest real part is
+/// reported, with its measure (the relative smallest singular value of the
+/// scaled [A − λI, B] for a cluster).
 ///
 /// # Errors
 /// [`RegulatorError::NotStabilizable`] naming the eigenvalue; shape errors if A
@@ -266,11 +388,12 @@ pub fn check_stabilizable(a: &DMatrix<f64>, b: &DMatrix<f64>) -> Result<(), Regu
     check_shape("B", b, n, b.ncols())?;
     match unstabilizable_mode(a, b) {
         None => Ok(()),
-        Some((l, rank)) => Err(RegulatorError::NotStabilizable {
-            re: l.re,
-            im: l.im,
-            rank,
+        Some(m) => Err(RegulatorError::NotStabilizable {
+            re: m.lambda.re,
+            im: m.lambda.im,
+            rank: m.rank,
             needed: n,
+            measure: m.measure,
         }),
     }
 }
@@ -286,20 +409,21 @@ pub(crate) fn check_detectable_named(
     check_shape(cname, c, c.nrows(), n)?;
     match unstabilizable_mode(&a.transpose(), &c.transpose()) {
         None => Ok(()),
-        Some((l, rank)) => Err(RegulatorError::NotDetectable {
+        Some(m) => Err(RegulatorError::NotDetectable {
             pair,
             // The eigenvalues of Aᵀ are those of A; report λ of A.
-            re: l.re,
-            im: l.im,
-            rank,
+            re: m.lambda.re,
+            im: m.lambda.im,
+            rank: m.rank,
             needed: n,
+            measure: m.measure,
         }),
     }
 }
 
 /// Checks that (A, C) is detectable (Assumption 4): every eigenvalue λ of A
-/// with Re λ ≥ 0 satisfies rank [A − λI; C] = n (dual PBH test, same
-/// tolerances as [`check_stabilizable`]).
+/// with Re λ ≥ 0 satisfies rank [A − λI; C] = n (the dual of
+/// [`check_stabilizable`] on (Aᵀ, Cᵀ), same scale-invariant tests).
 ///
 /// # Errors
 /// [`RegulatorError::NotDetectable`] naming the eigenvalue; shape errors.
@@ -307,12 +431,165 @@ pub fn check_detectable(a: &DMatrix<f64>, c: &DMatrix<f64>) -> Result<(), Regula
     check_detectable_named("(A, C)", "C", a, c)
 }
 
+/// A transmission zero of (A, B, C) close to an eigenvalue of S: Assumption 5
+/// holds, but barely, and Γ of the regulator equations is large (of the
+/// order of 1/distance).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct NearTransmissionZero {
+    /// The eigenvalue λ of S, (re, im).
+    pub eigenvalue: (f64, f64),
+    /// The transmission zero found near it, (re, im).
+    pub zero: (f64, f64),
+    /// |zero − λ|.
+    pub distance: f64,
+    /// |zero − λ| / max(‖A_bal‖_F, ‖S‖_F).
+    pub relative_distance: f64,
+    /// The bound [`NEAR_ZERO_RTOL`] the relative distance is below.
+    pub tolerance: f64,
+}
+
+/// The Rosenbrock matrix [[A − λI, B], [C, 0]] in complex arithmetic.
+fn rosenbrock(
+    a: &DMatrix<f64>,
+    b: &DMatrix<f64>,
+    c: &DMatrix<f64>,
+    lambda: Complex<f64>,
+) -> DMatrix<Complex<f64>> {
+    let (n, m, z) = (a.nrows(), b.ncols(), c.nrows());
+    let mut mat = DMatrix::<Complex<f64>>::zeros(n + z, n + m);
+    mat.view_mut((0, 0), (n, n)).copy_from(&to_complex(a));
+    for i in 0..n {
+        mat[(i, i)] -= lambda;
+    }
+    mat.view_mut((0, n), (n, m)).copy_from(&to_complex(b));
+    mat.view_mut((n, 0), (z, n)).copy_from(&to_complex(c));
+    mat
+}
+
+/// Newton's iteration for a zero of the pencil P(s) = [[A − sI, B], [C, 0]]
+/// from s = λ, on the row/column scaling (r, c) fixed at λ: with (σ, u, v) the
+/// smallest singular triplet of P(s), s ← s + σ / (uᴴ E v), E = r·diag(I, 0)·c.
+/// Quadratic for a simple zero; `None` when it does not settle in 30 steps or
+/// the zero runs off to infinity.
+fn locate_zero(
+    a: &DMatrix<f64>,
+    b: &DMatrix<f64>,
+    c: &DMatrix<f64>,
+    lambda: Complex<f64>,
+    rs: &[f64],
+    cs: &[f64],
+    scale: f64,
+) -> Option<Complex<f64>> {
+    let n = a.nrows();
+    let k = n + c.nrows();
+    let mut s = lambda;
+    for _ in 0..30 {
+        let mut p = rosenbrock(a, b, c, s);
+        for i in 0..p.nrows() {
+            for j in 0..p.ncols() {
+                p[(i, j)] *= rs[i] * cs[j];
+            }
+        }
+        let svd = p.svd(true, true);
+        let (u, vt) = (svd.u?, svd.v_t?);
+        let mut idx: Vec<usize> = (0..svd.singular_values.len()).collect();
+        idx.sort_by(|&x, &y| svd.singular_values[y].total_cmp(&svd.singular_values[x]));
+        let j = *idx.get(k - 1)?;
+        let sigma = svd.singular_values[j];
+        let mut uev = Complex::new(0.0, 0.0);
+        for i in 0..n {
+            // (uᴴ E v) with E = diag(rs) [I 0; 0 0] diag(cs); v = conj(row j of Vᴴ).
+            uev += u[(i, j)].conj() * rs[i] * cs[i] * vt[(j, i)].conj();
+        }
+        if uev.norm() <= 1e-14 {
+            return None;
+        }
+        let delta = Complex::new(sigma, 0.0) / uev;
+        s += delta;
+        if !(s.re.is_finite() && s.im.is_finite()) || (s - lambda).norm() > 1e3 * scale {
+            return None;
+        }
+        if delta.norm() <= 1e-15 * scale.max(s.norm()) || sigma == 0.0 {
+            return Some(s);
+        }
+    }
+    None
+}
+
 /// Checks the rank condition of Assumption 5:
-/// rank [[A − λI, B], [C, 0]] = n + z for every eigenvalue λ of S.
+/// rank [[A − λI, B], [C, 0]] = n + z for every eigenvalue λ of S, and
+/// returns the eigenvalues where it nearly fails.
 ///
-/// The rank is computed in complex arithmetic from an SVD, counting singular
-/// values above [`RANK_RTOL`] · σ_max. (With fewer inputs than outputs, m < z,
-/// the condition fails at every λ.)
+/// The rank is computed in complex arithmetic from an SVD of the
+/// Ruiz-equilibrated matrix (row and column scalings by powers of two, so the
+/// decision does not depend on the units of states, inputs and outputs),
+/// counting singular values above [`RANK_RTOL`] · σ_max. (With fewer inputs
+/// than outputs, m < z, the condition fails at every λ.) Where the relative
+/// smallest singular value is below 1e-3, the nearest transmission zero is
+/// located by Newton's iteration on the smallest singular triplet; a zero
+/// within [`NEAR_ZERO_RTOL`] · max(‖A_bal‖_F, ‖S‖_F) of λ is returned as a
+/// [`NearTransmissionZero`].
+///
+/// # Errors
+/// [`RegulatorError::RankCondition`] naming λ, the rank found and n + z; shape errors.
+pub fn rank_condition_margin(
+    a: &DMatrix<f64>,
+    b: &DMatrix<f64>,
+    c: &DMatrix<f64>,
+    s: &DMatrix<f64>,
+) -> Result<Vec<NearTransmissionZero>, RegulatorError> {
+    let n = check_square("A", a)?;
+    check_nonempty("B", b)?;
+    check_shape("B", b, n, b.ncols())?;
+    check_nonempty("C", c)?;
+    check_shape("C", c, c.nrows(), n)?;
+    check_square("S", s)?;
+    let z = c.nrows();
+    let mut seen: Vec<Complex<f64>> = Vec::new();
+    let snorm = s.norm();
+    let abal = similarity(a, &balance_diag(a)).norm();
+    let scale = abal.max(snorm).max(f64::MIN_POSITIVE);
+    let mut near = Vec::new();
+    for l in eigenvalues_desc(s) {
+        if seen
+            .iter()
+            .any(|x| (x - l).norm() <= 1e-12 * snorm.max(1.0))
+        {
+            continue;
+        }
+        seen.push(l);
+        let (eq, rs, cs) = ruiz(&rosenbrock(a, b, c, l));
+        let sigma_min = relative_sigma_min(eq.clone(), n + z);
+        let rank = complex_rank(eq);
+        if rank < n + z {
+            return Err(RegulatorError::RankCondition {
+                re: l.re,
+                im: l.im,
+                rank,
+                needed: n + z,
+                sigma_min,
+            });
+        }
+        if sigma_min < 1e-3 {
+            if let Some(zero) = locate_zero(a, b, c, l, &rs, &cs, scale) {
+                let distance = (zero - l).norm();
+                if distance <= NEAR_ZERO_RTOL * scale {
+                    near.push(NearTransmissionZero {
+                        eigenvalue: (l.re, l.im),
+                        zero: (zero.re, zero.im),
+                        distance,
+                        relative_distance: distance / scale,
+                        tolerance: NEAR_ZERO_RTOL,
+                    });
+                }
+            }
+        }
+    }
+    Ok(near)
+}
+
+/// Checks the rank condition of Assumption 5 (see [`rank_condition_margin`],
+/// which also returns the near violations).
 ///
 /// # Errors
 /// [`RegulatorError::RankCondition`] naming λ, the rank found and n + z; shape errors.
@@ -322,36 +599,5 @@ pub fn check_rank_condition(
     c: &DMatrix<f64>,
     s: &DMatrix<f64>,
 ) -> Result<(), RegulatorError> {
-    let n = check_square("A", a)?;
-    check_nonempty("B", b)?;
-    check_shape("B", b, n, b.ncols())?;
-    check_nonempty("C", c)?;
-    check_shape("C", c, c.nrows(), n)?;
-    check_square("S", s)?;
-    let (m, z) = (b.ncols(), c.nrows());
-    let mut seen: Vec<Complex<f64>> = Vec::new();
-    let snorm = s.norm().max(1.0);
-    for l in eigenvalues_desc(s) {
-        if seen.iter().any(|x| (x - l).norm() <= 1e-12 * snorm) {
-            continue;
-        }
-        seen.push(l);
-        let mut mat = DMatrix::<Complex<f64>>::zeros(n + z, n + m);
-        mat.view_mut((0, 0), (n, n)).copy_from(&to_complex(a));
-        for i in 0..n {
-            mat[(i, i)] -= l;
-        }
-        mat.view_mut((0, n), (n, m)).copy_from(&to_complex(b));
-        mat.view_mut((n, 0), (z, n)).copy_from(&to_complex(c));
-        let rank = complex_rank(mat);
-        if rank < n + z {
-            return Err(RegulatorError::RankCondition {
-                re: l.re,
-                im: l.im,
-                rank,
-                needed: n + z,
-            });
-        }
-    }
-    Ok(())
+    rank_condition_margin(a, b, c, s).map(|_| ())
 }

@@ -3,10 +3,46 @@
 use nalgebra::DMatrix;
 use serde::{Serialize, Serializer};
 
-use crate::checks::{check_nonempty, check_shape, check_square, eigenvalues_desc};
+use crate::checks::{
+    NearTransmissionZero, STABILITY_RTOL, check_nonempty, check_shape, check_square,
+    eigenvalues_desc,
+};
+use crate::scaling::{sci, sci_c, spectral_radius};
 use crate::{
     RegulatorError, check_detectable, check_stabilizable, solve_care, solve_regulator_equations,
 };
+
+/// A warning of the design: an assumption holds, but barely.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct DesignWarning {
+    /// The assumption, e.g. `"Assumption 5"`.
+    pub assumption: &'static str,
+    /// One line for a human, numbers in compact scientific form.
+    pub message: String,
+    /// The transmission zero near an eigenvalue of S.
+    pub near_zero: NearTransmissionZero,
+    /// ‖Γ‖_F of the regulator equations (large when the zero is close).
+    pub gamma_norm: f64,
+}
+
+impl DesignWarning {
+    fn near_zero(z: &NearTransmissionZero, gamma_norm: f64) -> Self {
+        DesignWarning {
+            assumption: "Assumption 5",
+            message: format!(
+                "Assumption 5 nearly fails: transmission zero {} of (A, B, C) is {} from the eigenvalue {} of S (relative distance {} <= {}); ||Gamma||_F = {}",
+                sci_c(&z.zero.0, &z.zero.1),
+                sci(z.distance),
+                sci_c(&z.eigenvalue.0, &z.eigenvalue.1),
+                sci(z.relative_distance),
+                sci(z.tolerance),
+                sci(gamma_norm)
+            ),
+            near_zero: z.clone(),
+            gamma_norm,
+        }
+    }
+}
 
 /// Serialises a matrix as a row-major array of rows (`[[a11, a12], [a21, a22]]`).
 pub(crate) fn serialize_rows<S: Serializer>(m: &DMatrix<f64>, ser: S) -> Result<S::Ok, S::Error> {
@@ -20,8 +56,8 @@ pub(crate) fn serialize_rows<S: Serializer>(m: &DMatrix<f64>, ser: S) -> Result<
 ///
 /// Serialises (serde) with the keys of the `paboc design --json` schema:
 /// `Pi`, `Gamma`, `P`, `K`, `H` (row-major arrays of rows),
-/// `closed_loop_eigenvalues` (`[[re, im], ..]`), `riccati_residual`,
-/// `regulator_residual`, `regulator_unique`.
+/// `closed_loop_eigenvalues` (`[[re, im], ..]`), `closed_loop_abscissa`,
+/// `riccati_residual`, `regulator_residual`, `regulator_unique`, `warnings`.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct FollowerDesign {
     /// Π (n × l) of the regulator equations.
@@ -42,6 +78,8 @@ pub struct FollowerDesign {
     /// Eigenvalues (re, im) of A + BK, sorted by real part then imaginary part
     /// (ascending, `f64::total_cmp`).
     pub closed_loop_eigenvalues: Vec<(f64, f64)>,
+    /// Spectral abscissa of A + BK (largest real part, verified negative).
+    pub closed_loop_abscissa: f64,
     /// Relative CARE residual (see [`CareSolution::residual`](crate::CareSolution::residual)).
     pub riccati_residual: f64,
     /// Relative regulator-equation residual (see
@@ -49,11 +87,16 @@ pub struct FollowerDesign {
     pub regulator_residual: f64,
     /// Whether (Π, Γ) is unique (otherwise the minimum-norm solution).
     pub regulator_unique: bool,
+    /// Assumptions that hold but nearly fail (Assumption 5: a transmission
+    /// zero close to an eigenvalue of S, with ‖Γ‖).
+    pub warnings: Vec<DesignWarning>,
 }
 
 /// Designs one follower: checks Assumption 4 ((A, B) stabilizable, (A, C)
 /// detectable) and Assumption 5, solves the regulator equations and the CARE,
-/// and forms K = −U⁻¹BᵀP, H = Γ − KΠ.
+/// forms K = −U⁻¹BᵀP, H = Γ − KΠ, and verifies that A + BK is Hurwitz
+/// (any n). Near violations of Assumption 5 are returned in
+/// [`FollowerDesign::warnings`].
 ///
 /// Shapes: A n×n, B n×m, C z×n, S l×l, R z×l, Q n×n, U m×m.
 ///
@@ -83,16 +126,34 @@ pub fn design_follower(
     let reg = solve_regulator_equations(a, b, c, s, r)?;
     let care = solve_care(a, b, q, u)?;
     let usym = (u + u.transpose()) * 0.5;
-    let chol = usym
-        .cholesky()
-        .ok_or(RegulatorError::NotPositiveDefinite { name: "U" })?;
+    let chol = usym.clone().cholesky().ok_or_else(|| {
+        let (min, vec, _) = crate::care::eig_extremes(&usym);
+        RegulatorError::NotPositiveDefinite {
+            name: "U",
+            min_eigenvalue: min,
+            eigenvector: vec,
+        }
+    })?;
     let k = -chol.solve(&(b.transpose() * &care.p));
     let h = &reg.gamma - &k * &reg.pi;
-    let mut closed_loop_eigenvalues: Vec<(f64, f64)> = eigenvalues_desc(&(a + b * &k))
-        .into_iter()
-        .map(|l| (l.re, l.im))
-        .collect();
+    let ev = eigenvalues_desc(&(a + b * &k));
+    let worst = ev.first().copied().unwrap_or_default();
+    if !(worst.re < -STABILITY_RTOL * spectral_radius(&ev)) {
+        return Err(RegulatorError::NotStabilizing {
+            what: "A + BK",
+            re: worst.re,
+            im: worst.im,
+        });
+    }
+    let mut closed_loop_eigenvalues: Vec<(f64, f64)> =
+        ev.into_iter().map(|l| (l.re, l.im)).collect();
     closed_loop_eigenvalues.sort_by(|x, y| x.0.total_cmp(&y.0).then(x.1.total_cmp(&y.1)));
+    let gamma_norm = reg.gamma.norm();
+    let warnings = reg
+        .near_zeros
+        .iter()
+        .map(|z| DesignWarning::near_zero(z, gamma_norm))
+        .collect();
     Ok(FollowerDesign {
         pi: reg.pi,
         gamma: reg.gamma,
@@ -100,9 +161,11 @@ pub fn design_follower(
         k,
         h,
         closed_loop_eigenvalues,
+        closed_loop_abscissa: worst.re,
         riccati_residual: care.residual,
         regulator_residual: reg.residual,
         regulator_unique: reg.unique,
+        warnings,
     })
 }
 

@@ -88,15 +88,20 @@ mod checks;
 mod design;
 mod error;
 mod regulator_eq;
+mod scaling;
 
 pub use care::{
-    ACCEPT_RESIDUAL, CareSolution, FAER_LU_THRESHOLD, MAX_NEWTON_ITERATIONS, MAX_SIGN_ITERATIONS,
-    NEWTON_TARGET, SIGN_TOL, care_residual, solve_care,
+    ACCEPT_RESIDUAL, AXIS_RTOL, AXIS_SUSPECT_RTOL, CareSolution, FAER_LU_THRESHOLD,
+    MAX_NEWTON_ITERATIONS, MAX_SIGN_ITERATIONS, MAX_WEIGHT_CONDITION, NEWTON_TARGET, SIGN_TOL,
+    care_residual, solve_care,
 };
 pub use checks::{
-    RANK_RTOL, STABILITY_RTOL, SYMMETRY_RTOL, check_detectable, check_rank_condition,
-    check_stabilizable,
+    CLUSTER_RTOL, MODE_RTOL, NEAR_ZERO_RTOL, NearTransmissionZero, RANK_RTOL, STABILITY_RTOL,
+    SYMMETRY_RTOL, check_detectable, check_rank_condition, check_stabilizable,
+    rank_condition_margin,
 };
-pub use design::{DesignProblem, DesignProblemBuilder, FollowerDesign, design_follower};
+pub use design::{
+    DesignProblem, DesignProblemBuilder, DesignWarning, FollowerDesign, design_follower,
+};
 pub use error::RegulatorError;
 pub use regulator_eq::{RegulatorSolution, solve_regulator_equations};

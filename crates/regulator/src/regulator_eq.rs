@@ -4,7 +4,10 @@ use nalgebra::{DMatrix, DVector};
 use serde::Serialize;
 
 use crate::RegulatorError;
-use crate::checks::{RANK_RTOL, check_nonempty, check_rank_condition, check_shape, check_square};
+use crate::checks::{
+    NearTransmissionZero, RANK_RTOL, check_nonempty, check_shape, check_square,
+    rank_condition_margin,
+};
 
 /// Solution (Π, Γ) of the regulator equations AΠ + BΓ = ΠS, CΠ = R.
 #[derive(Debug, Clone, PartialEq, Serialize)]
@@ -23,6 +26,9 @@ pub struct RegulatorSolution {
     /// rank; under Assumption 5 this holds exactly when m = z). When `false`,
     /// (Π, Γ) is the minimum-norm solution.
     pub unique: bool,
+    /// Eigenvalues of S where Assumption 5 nearly fails (a transmission zero
+    /// within [`NEAR_ZERO_RTOL`](crate::NEAR_ZERO_RTOL)); Γ is then large.
+    pub near_zeros: Vec<NearTransmissionZero>,
 }
 
 /// Relative residual of (Π, Γ) in the regulator equations.
@@ -48,7 +54,8 @@ pub(crate) fn regulator_residual(
 /// AΠ + BΓ = ΠS,  CΠ = R
 ///
 /// for Π (n × l) and Γ (m × l), after checking Assumption 5 with
-/// [`check_rank_condition`](crate::check_rank_condition).
+/// [`rank_condition_margin`](crate::rank_condition_margin) (whose near
+/// violations are returned in [`RegulatorSolution::near_zeros`]).
 ///
 /// Method: the vectorised (Kronecker) system
 /// `[[I⊗A − Sᵀ⊗I, I⊗B], [I⊗C, 0]] [vec Π; vec Γ] = [0; vec R]`
@@ -75,7 +82,7 @@ pub fn solve_regulator_equations(
     let l = check_square("S", s)?;
     let (m, z) = (b.ncols(), c.nrows());
     check_shape("R", r, z, l)?;
-    check_rank_condition(a, b, c, s)?;
+    let near_zeros = rank_condition_margin(a, b, c, s)?;
 
     let rows = (n + z) * l;
     let cols = (n + m) * l;
@@ -104,9 +111,11 @@ pub fn solve_regulator_equations(
     let smax = svd.singular_values.max();
     let eps = RANK_RTOL * smax;
     let rank = svd.rank(eps);
+    let smin = svd.singular_values.min();
     let solve = |v: &DVector<f64>| {
         svd.solve(v, eps).map_err(|_| RegulatorError::Singular {
             what: "regulator-equation system",
+            rcond: if smax > 0.0 { smin / smax } else { 0.0 },
         })
     };
     let mut x = solve(&rhs)?;
@@ -122,5 +131,6 @@ pub fn solve_regulator_equations(
         gamma,
         residual,
         unique: rank == cols,
+        near_zeros,
     })
 }

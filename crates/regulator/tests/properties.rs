@@ -144,7 +144,7 @@ proptest! {
         let (a, b, lambda) = hidden_mode(n1, complex, seed);
         let n = a.nrows();
         match check_stabilizable(&a, &b) {
-            Err(RegulatorError::NotStabilizable { re, im, rank, needed }) => {
+            Err(RegulatorError::NotStabilizable { re, im, rank, needed, .. }) => {
                 prop_assert!(close(re, im, lambda), "reported {re}{im:+}i, hidden {lambda}");
                 prop_assert_eq!(needed, n);
                 prop_assert!(rank < n);
@@ -178,19 +178,19 @@ fn uncontrollable_stable_mode_is_accepted() {
 }
 
 #[test]
-fn undetectable_q_is_rejected() {
-    // Q = diag(1, 0) with an unstable mode only seen by the zero part.
+fn undetectable_q_still_has_a_stabilizing_solution() {
+    // Q = diag(1, 0) with the unstable mode 0.5 only seen by the zero part:
+    // (A, Q^1/2) is not detectable, but the Hamiltonian has no imaginary-axis
+    // eigenvalue (±√2, ±0.5), so the stabilizing solution exists:
+    // p₁ = −1 + √2 (2ap + q − p² = 0 with a = −1, q = 1), p₂ = 2·0.5 = 1.
     let a = DMatrix::from_row_slice(2, 2, &[-1.0, 0.0, 0.0, 0.5]);
     let b = DMatrix::identity(2, 2);
     let q = DMatrix::from_row_slice(2, 2, &[1.0, 0.0, 0.0, 0.0]);
     let u = DMatrix::identity(2, 2);
-    match solve_care(&a, &b, &q, &u) {
-        Err(RegulatorError::NotDetectable { pair, re, im, .. }) => {
-            assert_eq!(pair, "(A, Q^1/2)");
-            assert!((re - 0.5).abs() < 1e-12 && im == 0.0);
-        }
-        other => panic!("expected NotDetectable, got {other:?}"),
-    }
+    let sol = solve_care(&a, &b, &q, &u).unwrap();
+    let want = DMatrix::from_row_slice(2, 2, &[2f64.sqrt() - 1.0, 0.0, 0.0, 1.0]);
+    assert!((&sol.p - want).norm() <= 1e-12, "P = {}", sol.p);
+    assert!(sol.closed_loop_abscissa < 0.0);
 }
 
 #[test]
@@ -208,6 +208,7 @@ fn rank_condition_failure_names_lambda() {
             im,
             rank,
             needed,
+            ..
         }) => {
             assert!(re.abs() < 1e-12 && (im.abs() - 2f64.sqrt()).abs() < 1e-12);
             assert_eq!((rank, needed), (1, 2));
@@ -241,7 +242,7 @@ fn shape_errors_name_the_matrix() {
     let u = DMatrix::from_row_slice(2, 2, &[1.0, 0.0, 0.0, -1.0]);
     assert!(matches!(
         solve_care(&a2, &b2, &DMatrix::identity(2, 2), &u),
-        Err(RegulatorError::NotPositiveDefinite { name: "U" })
+        Err(RegulatorError::NotPositiveDefinite { name: "U", .. })
     ));
     let mut nan = DMatrix::identity(2, 2);
     nan[(1, 0)] = f64::NAN;
@@ -255,7 +256,8 @@ fn shape_errors_name_the_matrix() {
         Err(RegulatorError::NonFinite {
             name: "A",
             row: 1,
-            col: 0
+            col: 0,
+            ..
         })
     ));
 }

@@ -1,7 +1,7 @@
 //! The assumption report of a scenario (what `paboc check` prints).
 //!
 //! Graph part (the paper's Section II): structural balance (Definition 1,
-//! Lemma 1) with the bipartition or a negative cycle as witness; leader
+//! Lemma 1) with the bipartition or a negative semicycle (edge directions ignored) as witness; leader
 //! reachability (Assumption 1) with the unreachable followers; the corrected
 //! Lemma 2 (ΣΦ̄ a nonsingular M-matrix with non-negative inverse, each Φ̄_r's
 //! nonsingularity); the corrected Lemma 4 (containment weights W).
@@ -10,14 +10,25 @@
 //! axis and are distinct, so the leaders' trajectories stay bounded and do
 //! not vanish), Assumption 4 (stabilisability of (Aᵢ, Bᵢ), detectability of
 //! (Aᵢ, Cᵢ)) and Assumption 5 (the rank condition of the regulator equations
-//! at every eigenvalue of S), each per follower with the witness.
+//! at every eigenvalue of S), each per follower with the witness; then the
+//! design itself (regulator equations, Riccati equation, gains, Pᵢ ≻ 0 as the
+//! compensator needs) and, up to [`DENSE_CHECK_MAX`] followers, the closed
+//! loop of both protocols, so that whatever `run` would reject before
+//! integrating is rejected here first, with the file location of the matrix.
+//! Near violations (a transmission zero close to an eigenvalue of S) are
+//! returned as [`AssumptionReport::warnings`].
+
+use std::collections::HashMap;
 
 use nalgebra::DMatrix;
 use paboc_graph::{ContainmentWeights, MMatrixReport, Reachability, StructuralBalance};
-use paboc_regulator::{check_detectable, check_rank_condition, check_stabilizable};
+use paboc_regulator::{
+    FollowerDesign, RegulatorError, check_detectable, check_rank_condition, check_stabilizable,
+    design_follower,
+};
 use serde::Serialize;
 
-use crate::scenario::Scenario;
+use crate::scenario::{FollowerSpec, Protocol, Scenario};
 
 /// Result of one check: holds, or a message with the witness.
 #[derive(Debug, Clone, PartialEq, Serialize)]
@@ -32,6 +43,17 @@ pub struct CheckItem {
     pub detail: String,
 }
 
+/// An assumption that holds but nearly fails.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct ReportWarning {
+    /// The assumption, e.g. "Assumption 5".
+    pub assumption: String,
+    /// Which agent it concerns (1-based label).
+    pub agent: Option<usize>,
+    /// What was found (numbers in compact scientific form).
+    pub message: String,
+}
+
 /// The whole report.
 #[derive(Debug, Clone, Serialize)]
 pub struct AssumptionReport {
@@ -41,7 +63,7 @@ pub struct AssumptionReport {
     pub n_leaders: usize,
     /// Definition 1: the bipartition (two label lists) when balanced.
     pub bipartition: Option<[Vec<usize>; 2]>,
-    /// Definition 1: the negative cycle (edges as (from, to, weight), 1-based) when unbalanced.
+    /// Definition 1: the negative semicycle (edge directions ignored; edges as (from, to, weight), 1-based) when unbalanced.
     pub imbalance_witness: Option<Vec<(usize, usize, f64)>>,
     /// Assumption 1: followers with no path from a leader (1-based).
     pub unreachable: Vec<usize>,
@@ -53,6 +75,8 @@ pub struct AssumptionReport {
     pub hull_coefficients: Option<Vec<(Vec<f64>, Vec<f64>)>>,
     /// Every check, in order.
     pub items: Vec<CheckItem>,
+    /// Near violations (the checks hold).
+    pub warnings: Vec<ReportWarning>,
 }
 
 impl AssumptionReport {
@@ -206,6 +230,7 @@ pub fn graph_report(scenario: &Scenario) -> AssumptionReport {
                 .collect()
         }),
         items,
+        warnings: Vec::new(),
     }
 }
 
@@ -268,38 +293,175 @@ pub fn follower_mask_margin(g: &paboc_graph::SignedDigraph, phi: f64, sigma: f64
     }
 }
 
-/// Builds the whole report: the graph part, then Assumptions 2, 4 and 5.
+/// The checks of one follower plant (A, B, C, Q, U), shared by every
+/// follower with bit-identical matrices.
+struct PlantChecks {
+    /// (name, holds, detail) of Assumptions 4 (twice), 5 and the design.
+    items: Vec<(&'static str, bool, String)>,
+    warnings: Vec<String>,
+    design: Option<FollowerDesign>,
+}
+
+/// Bit pattern of a follower's plant and weights (the dedup key).
+fn plant_key(f: &FollowerSpec) -> Vec<u64> {
+    let mut key = Vec::new();
+    for m in [&f.a, &f.b, &f.c, &f.q, &f.u] {
+        key.push(m.nrows() as u64);
+        key.push(m.ncols() as u64);
+        key.extend(m.iter().map(|v| v.to_bits()));
+    }
+    key
+}
+
+const DESIGN: &str =
+    "Design (Lemma 3 regulator equations, Riccati equation, gains; Pᵢ ≻ 0 for the compensator)";
+
+/// The scenario field (with its file location) a regulator error points at.
+fn blame(scenario: &Scenario, f: &FollowerSpec, e: &RegulatorError) -> String {
+    let which = match e {
+        RegulatorError::NotPositiveDefinite { name: "U", .. }
+        | RegulatorError::IllConditioned { name: "U", .. }
+        | RegulatorError::NotSymmetric { name: "U", .. } => "U",
+        RegulatorError::NotPositiveSemidefinite { .. }
+        | RegulatorError::NotSymmetric { name: "Q", .. }
+        | RegulatorError::HamiltonianAxisEigenvalue { .. } => "Q",
+        RegulatorError::NotStabilizable { .. } => "B",
+        RegulatorError::NotDetectable { .. } | RegulatorError::RankCondition { .. } => "C",
+        _ => "A",
+    };
+    f.location(which, &scenario.file)
+}
+
+fn plant_checks(scenario: &Scenario, f: &FollowerSpec) -> PlantChecks {
+    let text = |r: Result<(), RegulatorError>, ok: &str| match r {
+        Ok(()) => (true, ok.to_owned()),
+        Err(e) => (false, e.to_string()),
+    };
+    let mut items = Vec::new();
+    let (h, d) = text(check_stabilizable(&f.a, &f.b), "stabilizable");
+    items.push(("Assumption 4 ((Aᵢ, Bᵢ) stabilizable)", h, d));
+    let (h, d) = text(check_detectable(&f.a, &f.c), "detectable");
+    items.push(("Assumption 4 ((Aᵢ, Cᵢ) detectable)", h, d));
+    let (h, d) = text(
+        check_rank_condition(&f.a, &f.b, &f.c, &scenario.s),
+        "holds at every eigenvalue of S",
+    );
+    items.push((
+        "Assumption 5 (rank [[Aᵢ − λI, Bᵢ], [Cᵢ, 0]] = nᵢ + z at every eigenvalue λ of S)",
+        h,
+        d,
+    ));
+    let mut warnings = Vec::new();
+    let mut design = None;
+    match design_follower(&f.a, &f.b, &f.c, &scenario.s, &scenario.r, &f.q, &f.u) {
+        Ok(dz) => {
+            warnings = dz.warnings.iter().map(|w| w.message.clone()).collect();
+            let p = (&dz.p + dz.p.transpose()) * 0.5;
+            if p.clone().cholesky().is_none() {
+                let eig = p.symmetric_eigenvalues();
+                let min = eig.iter().copied().fold(f64::INFINITY, f64::min);
+                items.push((
+                    DESIGN,
+                    false,
+                    format!(
+                        "{}: the Riccati solution P is not positive definite (smallest eigenvalue {}), which the attack compensator needs; choose Q positive definite",
+                        f.location("Q", &scenario.file),
+                        sci(min)
+                    ),
+                ));
+            } else {
+                items.push((
+                    DESIGN,
+                    true,
+                    format!(
+                        "designed: spectral abscissa of A + BK {}, Riccati residual {}, regulator residual {}",
+                        sci(dz.closed_loop_abscissa),
+                        sci(dz.riccati_residual),
+                        sci(dz.regulator_residual)
+                    ),
+                ));
+                design = Some(dz);
+            }
+        }
+        Err(e) => items.push((DESIGN, false, format!("{}: {e}", blame(scenario, f, &e)))),
+    }
+    PlantChecks {
+        items,
+        warnings,
+        design,
+    }
+}
+
+/// A number in compact scientific form (`1.3e-16`, `-2.5e3`, `0`).
+#[must_use]
+pub fn sci(x: f64) -> String {
+    if x == 0.0 || !x.is_finite() {
+        return format!("{x}");
+    }
+    let s = format!("{x:.3e}");
+    match s.split_once('e') {
+        Some((mant, exp)) if mant.contains('.') => {
+            format!("{}e{exp}", mant.trim_end_matches('0').trim_end_matches('.'))
+        }
+        _ => s,
+    }
+}
+
+/// Builds the whole report: the graph part, Assumption 2, then per follower
+/// Assumptions 4 and 5 and the design (each distinct plant checked once), and,
+/// when every design succeeded and N ≤ [`DENSE_CHECK_MAX`], the closed loop
+/// of both protocols as `run` builds it.
 #[must_use]
 pub fn assumption_report(scenario: &Scenario) -> AssumptionReport {
     let mut report = graph_report(scenario);
     report.items.push(assumption_2(&scenario.s));
+    let mut cache: HashMap<Vec<u64>, PlantChecks> = HashMap::new();
+    let mut designs: Vec<FollowerDesign> = Vec::new();
+    let mut all_designed = true;
     for f in &scenario.followers {
-        let agent = Some(f.id);
-        let item =
-            |name: &str, r: Result<(), paboc_regulator::RegulatorError>, ok: &str| CheckItem {
-                name: name.into(),
-                agent,
+        let pc = cache
+            .entry(plant_key(f))
+            .or_insert_with(|| plant_checks(scenario, f));
+        for (name, holds, detail) in &pc.items {
+            report.items.push(CheckItem {
+                name: (*name).to_owned(),
+                agent: Some(f.id),
+                holds: *holds,
+                detail: detail.clone(),
+            });
+        }
+        for w in &pc.warnings {
+            report.warnings.push(ReportWarning {
+                assumption: "Assumption 5".to_owned(),
+                agent: Some(f.id),
+                message: w.clone(),
+            });
+        }
+        match (
+            &pc.design,
+            all_designed && scenario.n_followers() <= DENSE_CHECK_MAX,
+        ) {
+            (Some(d), true) => designs.push(d.clone()),
+            _ => all_designed = false,
+        }
+    }
+    if all_designed && scenario.n_followers() <= DENSE_CHECK_MAX {
+        for protocol in [Protocol::Standard, Protocol::Proposed] {
+            let r = scenario.closed_loop_with_designs(&designs, protocol);
+            let which = match protocol {
+                Protocol::Standard => "standard",
+                Protocol::Proposed => "proposed",
+            };
+            report.items.push(CheckItem {
+                name: format!("Closed loop of the {which} protocol (what `run` builds)"),
+                agent: None,
                 holds: r.is_ok(),
                 detail: match r {
-                    Ok(()) => ok.into(),
+                    Ok(_) => "builds".to_owned(),
                     Err(e) => e.to_string(),
                 },
-            };
-        report.items.push(item(
-            "Assumption 4 ((Aᵢ, Bᵢ) stabilizable)",
-            check_stabilizable(&f.a, &f.b),
-            "stabilizable",
-        ));
-        report.items.push(item(
-            "Assumption 4 ((Aᵢ, Cᵢ) detectable)",
-            check_detectable(&f.a, &f.c),
-            "detectable",
-        ));
-        report.items.push(item(
-            "Assumption 5 (rank [[Aᵢ − λI, Bᵢ], [Cᵢ, 0]] = nᵢ + z at every eigenvalue λ of S)",
-            check_rank_condition(&f.a, &f.b, &f.c, &scenario.s),
-            "holds at every eigenvalue of S",
-        ));
+            });
+        }
     }
     report
 }

@@ -52,6 +52,10 @@ pub struct RunConfig {
     pub rtol: Option<f64>,
     /// Absolute tolerance override (default: the scenario's).
     pub atol: Option<f64>,
+    /// Assumption checks that failed and were overridden
+    /// (`--allow-failed-checks`), one line each; written to `summary.json`
+    /// as `failed_checks`.
+    pub failed_checks: Vec<String>,
 }
 
 impl RunConfig {
@@ -68,6 +72,7 @@ impl RunConfig {
             method: None,
             rtol: None,
             atol: None,
+            failed_checks: Vec::new(),
         }
     }
 }
@@ -192,6 +197,10 @@ pub struct Summary {
     pub phases: Vec<PhaseSummary>,
     /// dist(yᵢ, Co{±y_r}) at the last recorded time, per follower.
     pub final_dist: Vec<f64>,
+    /// Assumption checks that failed but were overridden with
+    /// `--allow-failed-checks` (absent when every check held).
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub failed_checks: Vec<String>,
 }
 
 /// The result of a run.
@@ -646,6 +655,7 @@ pub fn run(
         wall_time_s: started.elapsed().as_secs_f64(),
         phases,
         final_dist,
+        failed_checks: cfg.failed_checks.clone(),
     };
     if let Some(dir) = &cfg.out_dir {
         write_summary(dir, &summary)?;

@@ -88,6 +88,24 @@ pub struct FollowerSpec {
     pub alpha: f64,
     /// Smoothing rate cᵢ > 0 in exp(−cᵢt²).
     pub c_gain: f64,
+    /// Where A, B, C, Q, U were given: (field path, line, column), in this order.
+    #[serde(skip)]
+    pub origins: [(String, usize, usize); 5],
+}
+
+impl FollowerSpec {
+    /// `file:line:column: field` of matrix `name` ("A", "B", "C", "Q" or
+    /// "U") as given in the scenario file (the follower's own entry or its
+    /// `follower_type`).
+    #[must_use]
+    pub fn location(&self, name: &str, file: &str) -> String {
+        let k = ["A", "B", "C", "Q", "U"]
+            .iter()
+            .position(|n| *n == name)
+            .unwrap_or(0);
+        let (field, line, column) = &self.origins[k];
+        format!("{file}:{line}:{column}: {field}")
+    }
 }
 
 /// Parameters of a privacy mask (φ, σ, δ, ℘).
@@ -387,6 +405,12 @@ struct Ctx<'a> {
 }
 
 impl Ctx<'_> {
+    /// (field, line, column) of a span.
+    fn origin(&self, span: Range<usize>, field: String) -> (String, usize, usize) {
+        let (line, column) = line_col(self.src, span.start);
+        (field, line, column)
+    }
+
     fn err(
         &self,
         span: Range<usize>,
@@ -661,6 +685,13 @@ impl Ctx<'_> {
                 q_gain,
                 alpha,
                 c_gain,
+                origins: [
+                    self.origin(a_raw.span(), a_field),
+                    self.origin(b_raw.span(), b_field),
+                    self.origin(c_raw.span(), c_field),
+                    self.origin(q_raw.span(), q_field),
+                    self.origin(u_raw.span(), u_field),
+                ],
             });
         }
         let followers: Vec<FollowerSpec> = followers.into_iter().flatten().collect();
