@@ -60,6 +60,10 @@ pub struct RunConfig {
     pub min_speed: Option<f64>,
     /// Print run-time warnings (a crawling integrator) to stderr as they happen.
     pub warn: bool,
+    /// Assumption checks that failed and were overridden
+    /// (`--allow-failed-checks`), one line each; written to `summary.json`
+    /// as `failed_checks`.
+    pub failed_checks: Vec<String>,
 }
 
 impl RunConfig {
@@ -78,6 +82,7 @@ impl RunConfig {
             atol: None,
             min_speed: None,
             warn: false,
+            failed_checks: Vec::new(),
         }
     }
 }
@@ -137,6 +142,10 @@ pub struct Summary {
     pub phases: Vec<PhaseSummary>,
     /// dist(yᵢ, Co{±y_r}) at the last recorded time, per follower.
     pub final_dist: Vec<f64>,
+    /// Assumption checks that failed but were overridden with
+    /// `--allow-failed-checks` (absent when every check held).
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub failed_checks: Vec<String>,
 }
 
 /// The result of a run.
@@ -494,7 +503,7 @@ pub fn simulation(scenario: &Scenario, model: ClosedLoop, cfg: &RunConfig) -> Si
     if cfg.warn {
         stall = stall.on_warning(|m| eprintln!("warning: {m}"));
     }
-    sim.stall(stall)
+    sim.stall(stall).failed_checks(cfg.failed_checks.clone())
 }
 
 /// One simulation of a closed loop, however it was built (a scenario file,
@@ -535,6 +544,7 @@ pub struct Simulation {
     stall: Option<StallProbe>,
     precision: Option<PrecisionProbe>,
     extra: Vec<Box<dyn Probe<ClosedLoop> + Send>>,
+    failed_checks: Vec<String>,
 }
 
 impl std::fmt::Debug for Simulation {
@@ -579,6 +589,7 @@ impl Simulation {
             stall: None,
             precision: Some(PrecisionProbe::default()),
             extra: Vec::new(),
+            failed_checks: Vec::new(),
         }
     }
 
@@ -716,6 +727,13 @@ impl Simulation {
         self
     }
 
+    /// Assumption checks that failed and were overridden, for the summary.
+    #[must_use]
+    pub fn failed_checks(mut self, failed: Vec<String>) -> Simulation {
+        self.failed_checks = failed;
+        self
+    }
+
     /// Integrates, measures and records.
     ///
     /// # Errors
@@ -749,6 +767,7 @@ impl Simulation {
             stall,
             precision,
             mut extra,
+            failed_checks,
         } = self;
         if !(t_end.is_finite() && t_end > t0) {
             return Err(SimError::InvalidTime {
@@ -898,6 +917,7 @@ impl Simulation {
             wall_time_s: started.elapsed().as_secs_f64(),
             phases,
             final_dist,
+            failed_checks,
         };
         if let Some(dir) = &out_dir {
             write_summary(dir, &summary)?;
