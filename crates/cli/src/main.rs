@@ -1,12 +1,12 @@
 //! The `paboc` command-line tool: check, design and simulate PABOC scenarios.
 //!
-//! Exit codes: 0 success, 1 a check failed, 2 invalid input or I/O.
+//! Exit codes: 0 success, 1 a check failed (or `verify` found a mismatch),
+//! 2 invalid input or I/O (also: the output directory is locked by another
+//! process), 130 interrupted by SIGINT, 143 interrupted by SIGTERM.
 
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
-use std::sync::Arc;
-use std::sync::atomic::{AtomicBool, Ordering};
 
 use clap::{Parser, Subcommand, ValueEnum};
 use paboc_sim::check::{AssumptionReport, assumption_report};
@@ -17,8 +17,12 @@ use paboc_sim::run::{RunConfig, RunResult, run};
 use paboc_sim::scenario::{PAPER_NAME, Protocol, Scenario};
 
 mod microgrid_cmd;
+mod output;
 mod perf_cmd;
 mod privacy_cmd;
+mod sweep_cmd;
+
+use output::Signals;
 
 /// `println!` that never panics: when stdout is closed (e.g. `paboc check | head`)
 /// the process exits with code 2 (I/O) instead of panicking; files are written
@@ -42,6 +46,10 @@ macro_rules! outln {
 struct Cli {
     #[command(subcommand)]
     command: Command,
+    /// Wait for another paboc's lock on the output directory to be released
+    /// instead of refusing (exit 2).
+    #[arg(long, global = true)]
+    wait_lock: bool,
 }
 
 #[derive(Debug, Clone, Copy, ValueEnum)]
@@ -213,6 +221,12 @@ enum Command {
         #[arg(long, default_value = "out/sweep")]
         out: PathBuf,
     },
+    /// Check an output set against its manifest (DIR/summary.json or a
+    /// manifest file): exit 0 when every file matches, 1 otherwise.
+    Verify {
+        /// Output directory or manifest file.
+        path: PathBuf,
+    },
     /// Merge sweep shard files into one CSV ordered by seed.
     SweepMerge {
         /// Shard files.
@@ -258,6 +272,7 @@ fn load(path: Option<&Path>) -> Result<Scenario, Failure> {
 }
 
 fn dispatch(cli: Cli) -> Result<u8, Failure> {
+    let wait_lock = cli.wait_lock;
     match cli.command {
         Command::Check { scenario, json } => {
             let s = load(scenario.as_deref())?;
@@ -339,18 +354,21 @@ fn dispatch(cli: Cli) -> Result<u8, Failure> {
                 code: 1,
                 error: e.into(),
             })?;
+            let sig = Signals::install();
+            let _lock = output::lock(&out, wait_lock, &sig).map_err(invalid)?;
             let mut cfg = RunConfig::new(protocol.map_or(s.simulation.protocol, Protocol::from));
             cfg.t_end = t_end;
             cfg.out_dir = Some(out.clone());
             cfg.progress = std::io::stderr().is_terminal();
-            cfg.stop = Some(stop_flag());
+            cfg.stop = Some(sig.stop.clone());
             let r = run(&s, &designs, &cfg).map_err(invalid)?;
-            if !no_figures {
+            if !no_figures && !sig.stopped() {
                 run_figures(&s, &r, &out).map_err(invalid)?;
             }
+            output::finish_set(&out, "run", &sig).map_err(invalid)?;
             print_summary(&r);
             outln!("files written to {}", out.display());
-            Ok(0)
+            Ok(sig.code_or(0))
         }
         Command::Eavesdrop { scenario, out, doc } => {
             let s = load(scenario.as_deref())?;
@@ -358,9 +376,17 @@ fn dispatch(cli: Cli) -> Result<u8, Failure> {
                 code: 1,
                 error: e.into(),
             })?;
-            privacy_cmd::eavesdrop_cmd(&s, scenario.as_deref(), &designs, &out, doc.as_deref())
-                .map_err(invalid)?;
-            Ok(0)
+            let sig = Signals::install();
+            let _lock = output::lock(&out, wait_lock, &sig).map_err(invalid)?;
+            let r = privacy_cmd::eavesdrop_cmd(
+                &s,
+                scenario.as_deref(),
+                &designs,
+                &out,
+                doc.as_deref(),
+                &sig.stop,
+            );
+            finish_study(r, &out, "eavesdrop", &sig)
         }
         Command::Envelope { scenario, out, doc } => {
             let s = load(scenario.as_deref())?;
@@ -368,9 +394,17 @@ fn dispatch(cli: Cli) -> Result<u8, Failure> {
                 code: 1,
                 error: e.into(),
             })?;
-            privacy_cmd::envelope_cmd(&s, scenario.as_deref(), &designs, &out, doc.as_deref())
-                .map_err(invalid)?;
-            Ok(0)
+            let sig = Signals::install();
+            let _lock = output::lock(&out, wait_lock, &sig).map_err(invalid)?;
+            let r = privacy_cmd::envelope_cmd(
+                &s,
+                scenario.as_deref(),
+                &designs,
+                &out,
+                doc.as_deref(),
+                &sig.stop,
+            );
+            finish_study(r, &out, "envelope", &sig)
         }
         Command::Microgrid {
             scenario,
@@ -378,14 +412,21 @@ fn dispatch(cli: Cli) -> Result<u8, Failure> {
             out,
             literal,
             no_figures,
-        } => microgrid_cmd::microgrid_cmd(&microgrid_cmd::MicrogridArgs {
-            scenario,
-            controller,
-            out,
-            literal,
-            no_figures,
-        })
-        .map_err(|(code, error)| Failure { code, error }),
+        } => {
+            let sig = Signals::install();
+            let _lock = output::lock(&out, wait_lock, &sig).map_err(invalid)?;
+            let code = microgrid_cmd::microgrid_cmd(&microgrid_cmd::MicrogridArgs {
+                scenario,
+                controller,
+                out: out.clone(),
+                literal,
+                no_figures,
+                stop: sig.stop.clone(),
+            })
+            .map_err(|(code, error)| Failure { code, error })?;
+            output::finish_set(&out, "microgrid", &sig).map_err(invalid)?;
+            Ok(sig.code_or(code))
+        }
         Command::Compare {
             scenario,
             t_end,
@@ -397,15 +438,18 @@ fn dispatch(cli: Cli) -> Result<u8, Failure> {
                 code: 1,
                 error: e.into(),
             })?;
+            let sig = Signals::install();
+            let _lock = output::lock(&out, wait_lock, &sig).map_err(invalid)?;
             let mut cfg = RunConfig::new(Protocol::Proposed);
             cfg.t_end = t_end;
             cfg.progress = std::io::stderr().is_terminal();
-            cfg.stop = Some(stop_flag());
+            cfg.stop = Some(sig.stop.clone());
             let c = compare(&s, &designs, &cfg, Some(&out), !no_figures).map_err(invalid)?;
+            output::finish_set(&out, "compare", &sig).map_err(invalid)?;
             print_summary(&c.standard);
             print_summary(&c.proposed);
             outln!("files written to {}", out.display());
-            Ok(0)
+            Ok(sig.code_or(0))
         }
         Command::Bench {
             peer,
@@ -450,30 +494,49 @@ fn dispatch(cli: Cli) -> Result<u8, Failure> {
             out,
         } => {
             let s = load(scenario.as_deref())?;
-            let args = perf_cmd::SweepArgs {
-                seeds: perf_cmd::parse_seeds(&seeds).map_err(invalid)?,
-                shard: perf_cmd::parse_shard(&shard).map_err(invalid)?,
+            let sig = Signals::install();
+            let args = sweep_cmd::SweepArgs {
+                seeds: sweep_cmd::parse_seeds(&seeds).map_err(invalid)?,
+                shard: sweep_cmd::parse_shard(&shard).map_err(invalid)?,
                 out,
+                stop: sig.stop.clone(),
+                wait_lock,
             };
-            let path = perf_cmd::sweep(&s, &args).map_err(invalid)?;
-            outln!("summary written to {}", path.display());
-            Ok(0)
+            let o = sweep_cmd::sweep(&s, &args).map_err(invalid)?;
+            outln!(
+                "{} of {} rows written to {} ({})",
+                o.rows,
+                o.seeds,
+                o.path.display(),
+                sig.status()
+            );
+            Ok(sig.code_or(0))
         }
         Command::SweepMerge { inputs, out } => {
-            let rows = perf_cmd::sweep_merge(&inputs, &out).map_err(invalid)?;
+            let rows = sweep_cmd::sweep_merge(&inputs, &out).map_err(invalid)?;
             outln!("{rows} rows merged into {}", out.display());
             Ok(0)
         }
+        Command::Verify { path } => output::verify_cmd(&path).map_err(invalid),
     }
 }
 
-/// A flag set by Ctrl-C, so that a long run stops cleanly with its files complete.
-fn stop_flag() -> Arc<AtomicBool> {
-    let flag = Arc::new(AtomicBool::new(false));
-    let f = Arc::clone(&flag);
-    // A second handler cannot be installed; the first one's flag then stays in use.
-    let _ = ctrlc::set_handler(move || f.store(true, Ordering::Relaxed));
-    flag
+/// The end of a study command (eavesdrop, envelope): on success or after a
+/// stop request the manifest is written (status `completed` or
+/// `interrupted`) and the exit code is 0 or the signal's; other errors exit 2.
+fn finish_study(
+    r: anyhow::Result<()>,
+    out: &Path,
+    command: &str,
+    sig: &Signals,
+) -> Result<u8, Failure> {
+    match r {
+        Ok(()) => {}
+        Err(e) if sig.stopped() => eprintln!("{command}: {e:#}"),
+        Err(e) => return Err(invalid(e)),
+    }
+    output::finish_set(out, command, sig).map_err(invalid)?;
+    Ok(sig.code_or(0))
 }
 
 fn print_summary(r: &RunResult) {

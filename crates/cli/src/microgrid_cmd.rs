@@ -47,6 +47,9 @@ pub struct MicrogridArgs {
     pub literal: bool,
     /// No figures.
     pub no_figures: bool,
+    /// The stop flag (signals): the running controller's run ends
+    /// `interrupted`, the next one is not started.
+    pub stop: std::sync::Arc<std::sync::atomic::AtomicBool>,
 }
 
 /// Runs the command; `Err((code, error))` on failure.
@@ -67,6 +70,9 @@ pub fn microgrid_cmd(args: &MicrogridArgs) -> Result<u8, (u8, anyhow::Error)> {
     let both = ctls.len() > 1;
     let mut results: Vec<(MgController, MgResult)> = Vec::new();
     for ctl in ctls {
+        if args.stop.load(std::sync::atomic::Ordering::Relaxed) {
+            break;
+        }
         let dir = if both {
             args.out.join(ctl.as_str())
         } else {
@@ -74,6 +80,7 @@ pub fn microgrid_cmd(args: &MicrogridArgs) -> Result<u8, (u8, anyhow::Error)> {
         };
         let mut cfg = MgRunConfig::new(ctl);
         cfg.out_dir = Some(dir.clone());
+        cfg.stop = Some(args.stop.clone());
         let r = run_microgrid(&scn, &cfg)
             .with_context(|| format!("{} run", ctl.as_str()))
             .map_err(|e| (2, e))?;
@@ -84,7 +91,7 @@ pub fn microgrid_cmd(args: &MicrogridArgs) -> Result<u8, (u8, anyhow::Error)> {
         print_summary(&r, &dir);
         results.push((ctl, r));
     }
-    if both && !args.no_figures {
+    if both && !args.no_figures && results.len() == 2 {
         let runs: Vec<(&str, &MgResult)> = results.iter().map(|(c, r)| (c.as_str(), r)).collect();
         write_figures(&args.out, &runs, scn.attack_onset()).map_err(|e| (2, e.into()))?;
         outln!("comparison figures written to {}", args.out.display());

@@ -4,6 +4,8 @@
 
 use std::fmt::Write as _;
 use std::path::Path;
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
 
 use anyhow::Context as _;
 use paboc_regulator::FollowerDesign;
@@ -46,8 +48,12 @@ pub fn eavesdrop_cmd(
     designs: &[FollowerDesign],
     out: &Path,
     doc: Option<&Path>,
+    stop: &Arc<AtomicBool>,
 ) -> anyhow::Result<()> {
-    let cfg = EavesdropConfig::default();
+    let cfg = EavesdropConfig {
+        stop: Some(Arc::clone(stop)),
+        ..EavesdropConfig::default()
+    };
     let report = eavesdrop(s, designs, &cfg)?;
     report.write(out)?;
     let table = report.markdown();
@@ -200,8 +206,10 @@ pub fn envelope_cmd(
     designs: &[FollowerDesign],
     out: &Path,
     doc: Option<&Path>,
+    stop: &Arc<AtomicBool>,
 ) -> anyhow::Result<()> {
-    let cfg = EnvelopeConfig::standard(s.followers.len(), s.s.nrows());
+    let mut cfg = EnvelopeConfig::standard(s.followers.len(), s.s.nrows());
+    cfg.stop = Some(Arc::clone(stop));
     let start = std::time::Instant::now();
     let rows = envelope(s, designs, &cfg, &mut |row, wall| {
         eprintln!("  {:<45} {:<13} {wall:6.2} s", row.name, row.verdict);
@@ -217,6 +225,14 @@ pub fn envelope_cmd(
     );
     println!("{table}");
     println!("files written to {}", out.display());
+    if stop.load(Ordering::Relaxed) {
+        println!(
+            "interrupted after {} of {} cases: no document written",
+            rows.len(),
+            cfg.cases.len()
+        );
+        return Ok(());
+    }
     if let Some(doc) = doc {
         let fig = copy_figure(out, doc, "envelope")?;
         let text = envelope_doc(s, scenario_path, &rows, &cfg, out, &table, &fig);

@@ -299,7 +299,7 @@ fn ctrl_c_finishes_the_files() {
     assert!(status.success());
     let o = child.wait_with_output().expect("waits");
     let t = text(&o);
-    assert_eq!(o.status.code(), Some(0), "{t}");
+    assert_eq!(o.status.code(), Some(130), "{t}");
     assert!(t.contains("interrupted"), "{t}");
     let s = summary(&out);
     assert_eq!(s["status"]["kind"], "interrupted", "{s}");

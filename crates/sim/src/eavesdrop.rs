@@ -50,7 +50,7 @@ use crate::scenario::{Protocol, Scenario};
 const STUDY: &str = "eavesdrop";
 
 /// Settings of the eavesdropper study.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone)]
 pub struct EavesdropConfig {
     /// Observation windows T (s), each > 0.
     pub windows: Vec<f64>,
@@ -64,6 +64,9 @@ pub struct EavesdropConfig {
     pub seed: u64,
     /// At most this many samples (evenly strided) enter one fit.
     pub max_samples: usize,
+    /// Set from another thread (e.g. a signal handler) to stop the study's
+    /// run; [`eavesdrop`] then returns [`SimError::Study`] saying so.
+    pub stop: Option<std::sync::Arc<std::sync::atomic::AtomicBool>>,
 }
 
 impl Default for EavesdropConfig {
@@ -75,6 +78,7 @@ impl Default for EavesdropConfig {
             restarts: 4,
             seed: 0x5eed_ea5d,
             max_samples: 400,
+            stop: None,
         }
     }
 }
@@ -424,8 +428,15 @@ pub fn eavesdrop(
     let mut rc = RunConfig::new(Protocol::Proposed);
     rc.t_end = Some(horizon);
     rc.trajectory = true;
+    rc.stop.clone_from(&cfg.stop);
     let result = run(scenario, designs, &rc)?;
     let status = result.summary.status.clone();
+    if status == RunStatus::Interrupted {
+        return Err(study(format!(
+            "interrupted at t = {:.3} s: no report",
+            result.summary.t_reached
+        )));
+    }
     let traj = result
         .memory
         .channel("trajectory")

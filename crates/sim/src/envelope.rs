@@ -50,7 +50,7 @@ pub struct AttackCase {
 }
 
 /// Settings of the envelope study.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone)]
 pub struct EnvelopeConfig {
     /// Attack onset (s).
     pub onset: f64,
@@ -64,6 +64,10 @@ pub struct EnvelopeConfig {
     /// the wall budget); the explicit fixed step does not crawl but can go
     /// unstable when exp(ϑᵢ) makes the loop stiff. Both are reported.
     pub integrators: Vec<Option<f64>>,
+    /// Set from another thread (e.g. a signal handler) to stop the study:
+    /// the case running then is dropped and [`envelope`] returns the rows
+    /// of the cases finished before.
+    pub stop: Option<Arc<AtomicBool>>,
     /// Wall-time budget per case (s); a slower run is stopped and reported
     /// as interrupted.
     pub wall_budget_s: f64,
@@ -176,6 +180,7 @@ impl EnvelopeConfig {
             integrators: vec![None, Some(1e-3)],
             wall_budget_s: 4.0,
             cases,
+            stop: None,
         }
     }
 }
@@ -334,9 +339,18 @@ pub fn envelope(
     progress: &mut dyn FnMut(&EnvelopeRow, f64),
 ) -> Result<Vec<EnvelopeRow>, SimError> {
     let mut rows = Vec::new();
+    let stopped = || cfg.stop.as_ref().is_some_and(|s| s.load(Ordering::Relaxed));
     for case in &cfg.cases {
+        if stopped() {
+            break;
+        }
         let start = Instant::now();
         let row = envelope_case(base, designs, cfg, case)?;
+        if stopped() {
+            // The case was cut short by the stop request: its verdict would
+            // be a wall-budget artefact, so it is not reported.
+            break;
+        }
         progress(&row, start.elapsed().as_secs_f64());
         rows.push(row);
     }
@@ -404,10 +418,13 @@ fn one_run(
     let start = Instant::now();
     let watchdog = {
         let (stop, done) = (Arc::clone(&stop), Arc::clone(&done));
+        let outer = cfg.stop.clone();
         let budget = cfg.wall_budget_s;
         std::thread::spawn(move || {
             while !done.load(Ordering::Relaxed) {
-                if start.elapsed().as_secs_f64() > budget {
+                if start.elapsed().as_secs_f64() > budget
+                    || outer.as_ref().is_some_and(|s| s.load(Ordering::Relaxed))
+                {
                     stop.store(true, Ordering::Relaxed);
                     return;
                 }

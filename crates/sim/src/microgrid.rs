@@ -500,6 +500,10 @@ pub struct MgRunConfig {
     pub record_interval: Option<f64>,
     /// Output directory (`microgrid.csv`, `measures.csv`, `secondary.csv`, `run.mcap`, `summary.json`).
     pub out_dir: Option<PathBuf>,
+    /// Set from another thread (e.g. a signal handler) to stop the run
+    /// cleanly: checked at every record point, the run then ends with status
+    /// `interrupted` and complete files.
+    pub stop: Option<std::sync::Arc<std::sync::atomic::AtomicBool>>,
 }
 
 impl MgRunConfig {
@@ -511,6 +515,7 @@ impl MgRunConfig {
             t_end: None,
             record_interval: None,
             out_dir: None,
+            stop: None,
         }
     }
 }
@@ -783,6 +788,13 @@ pub fn run_microgrid(scn: &MicrogridScenario, cfg: &MgRunConfig) -> Result<MgRes
                 return ControlFlow::Break(());
             }
             last_t = t;
+            if cfg
+                .stop
+                .as_ref()
+                .is_some_and(|s| s.load(std::sync::atomic::Ordering::Relaxed))
+            {
+                return ControlFlow::Break(());
+            }
             ControlFlow::Continue(())
         })?;
         stats += outcome.stats;

@@ -4,18 +4,65 @@
 use std::fs::File;
 use std::io::{BufWriter, Seek, SeekFrom, Write};
 use std::path::{Path, PathBuf};
+use std::sync::Mutex;
+use std::sync::atomic::{AtomicU64, Ordering};
 
 use crate::record::RecordError;
 
-/// The temporary sibling used while `path` is written: `path` with `.tmp`
-/// appended to its file name (`metrics.csv` → `metrics.csv.tmp`).
+/// Counter of the temporary names handed out by this process.
+static TMP_COUNTER: AtomicU64 = AtomicU64::new(0);
+
+/// The final paths committed by this process, in commit order (see
+/// [`files_written_under`]).
+static WRITTEN: Mutex<Vec<PathBuf>> = Mutex::new(Vec::new());
+
+/// The temporary sibling used while `path` is written: the file name with
+/// `.<pid>-<counter>.tmp` appended (`metrics.csv` →
+/// `metrics.csv.4711-3.tmp`). The process id and a per-process counter make
+/// the name unique, so two processes (or two writers in one process) writing
+/// the same final name never share a temporary file: each writes its own
+/// complete file and the last rename wins.
 pub(crate) fn tmp_path(path: &Path) -> PathBuf {
     let mut name = path
         .file_name()
         .map(|n| n.to_os_string())
         .unwrap_or_default();
-    name.push(".tmp");
+    #[cfg(test)]
+    if FIXED_TMP_NAME.with(std::cell::Cell::get) {
+        name.push(".tmp");
+        return path.with_file_name(name);
+    }
+    let k = TMP_COUNTER.fetch_add(1, Ordering::Relaxed);
+    name.push(format!(".{}-{k}.tmp", std::process::id()));
     path.with_file_name(name)
+}
+
+#[cfg(test)]
+thread_local! {
+    /// Tests only: temporary names on this thread are `<name>.tmp`, so a test
+    /// can plant a file (e.g. a link to `/dev/full`) under that name.
+    pub(crate) static FIXED_TMP_NAME: std::cell::Cell<bool> = const { std::cell::Cell::new(false) };
+}
+
+/// Records that `path` was committed (renamed into place) by this process.
+fn note_written(path: &Path) {
+    if let Ok(mut w) = WRITTEN.lock() {
+        w.push(path.to_path_buf());
+    }
+}
+
+/// The files committed by this process (through [`AtomicFile`],
+/// [`atomic_write`], [`write_json_atomic`] or a recorder) whose path starts
+/// with `dir`, each once, in the order of their first commit. Paths are
+/// compared as given (no canonicalisation): pass `dir` as the writer was
+/// given it. Used to build the completion manifest.
+#[must_use]
+pub fn files_written_under(dir: &Path) -> Vec<PathBuf> {
+    let w = WRITTEN.lock().map(|w| w.clone()).unwrap_or_default();
+    let mut seen = std::collections::HashSet::new();
+    w.into_iter()
+        .filter(|p| p.starts_with(dir) && seen.insert(p.clone()))
+        .collect()
 }
 
 /// `fsync`s `tmp` and renames it to `path`, then `fsync`s the parent
@@ -30,6 +77,7 @@ pub(crate) fn sync_and_rename(tmp: &Path, path: &Path) -> Result<(), RecordError
         .map_err(|e| cleanup(RecordError::io("sync", tmp, e)))?;
     std::fs::rename(tmp, path).map_err(|e| cleanup(RecordError::io("rename into", path, e)))?;
     sync_parent(path);
+    note_written(path);
     Ok(())
 }
 
@@ -100,7 +148,8 @@ impl Seek for TrickleSyncFile {
 /// A buffered file that appears under its final name only when
 /// [`commit`](AtomicFile::commit)ted.
 ///
-/// Writes go to `<path>.tmp`. `commit` flushes, `fsync`s and renames it to
+/// Writes go to a temporary sibling unique to this process and writer
+/// (`<path>.<pid>-<counter>.tmp`). `commit` flushes, `fsync`s and renames it to
 /// `path`. Dropping an uncommitted `AtomicFile` removes the temporary file
 /// and leaves any previous file at `path` untouched.
 #[derive(Debug)]
@@ -111,7 +160,8 @@ pub struct AtomicFile {
 }
 
 impl AtomicFile {
-    /// Creates (truncates) `<path>.tmp` for writing.
+    /// Creates (truncates) the temporary sibling `<path>.<pid>-<counter>.tmp`
+    /// for writing.
     ///
     /// # Errors
     /// [`RecordError::Io`] naming the temporary path, e.g. when the directory
@@ -166,6 +216,7 @@ impl AtomicFile {
         std::fs::rename(&self.tmp, &self.path)
             .map_err(|e| cleanup(RecordError::io("rename into", &self.path, e)))?;
         sync_parent(&self.path);
+        note_written(&self.path);
         Ok(())
     }
 }

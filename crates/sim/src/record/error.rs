@@ -77,6 +77,27 @@ pub enum RecordError {
         #[source]
         source: serde_json::Error,
     },
+    /// The output directory is locked by another process.
+    #[error(
+        "output directory locked by {holder}: {} exists (another paboc is writing there; wait for it, \
+         pass --wait-lock, or choose another --out)",
+        path.display()
+    )]
+    Locked {
+        /// The lock file.
+        path: PathBuf,
+        /// Who holds it.
+        holder: crate::record::lock::LockHolder,
+    },
+    /// A manifest (`summary.json`) is missing its `"manifest"` object or is
+    /// malformed.
+    #[error("manifest {}: {reason}", path.display())]
+    Manifest {
+        /// The manifest file.
+        path: PathBuf,
+        /// What is wrong.
+        reason: String,
+    },
     /// A figure could not be drawn or encoded.
     #[error("figure {}: {message}", path.display())]
     Figure {

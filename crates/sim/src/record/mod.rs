@@ -56,10 +56,14 @@
 //!
 //! ## Atomicity and interruption
 //!
-//! Every file is written to a temporary sibling (`<file>.tmp`, or
-//! `<stem>.tmp.png` for PNG images) and renamed over the final name only when
-//! complete, after a flush and `fsync`: a reader never sees a half-written
-//! file under the final name. The CSV and MCAP recorders also finish
+//! Every file is written to a temporary sibling unique to the process and
+//! the writer (`<file>.<pid>-<counter>.tmp`) and renamed over the final name
+//! only when complete, after a flush and `fsync`: a reader never sees a
+//! half-written file under the final name, and two processes writing the
+//! same name never share a temporary file (the last rename wins with a whole
+//! file). [`OutputLock`] keeps a second process out of an output directory
+//! altogether, and [`write_manifest`] lists the files of a completed set
+//! with their sizes and SHA-256 hashes ([`verify`] checks them). The CSV and MCAP recorders also finish
 //! themselves in `Drop` (errors are then ignored), so an early return or a `?`
 //! in the simulation loop still leaves complete files with every row recorded
 //! so far. A process killed by a signal runs no destructor: to keep the files
@@ -104,15 +108,21 @@ mod combined;
 mod csv;
 mod error;
 pub mod figure;
+pub mod lock;
+pub mod manifest;
 mod mcap_file;
 mod memory;
 mod progress;
 mod text;
 
-pub use crate::record::atomic::{AtomicFile, TrickleSyncFile, atomic_write, write_json_atomic};
+pub use crate::record::atomic::{
+    AtomicFile, TrickleSyncFile, atomic_write, files_written_under, write_json_atomic,
+};
 pub use crate::record::combined::CsvMcapRecorder;
 pub use crate::record::csv::CsvRecorder;
 pub use crate::record::error::RecordError;
+pub use crate::record::lock::{LOCK_FILE_NAME, LockHolder, OutputLock};
+pub use crate::record::manifest::{Manifest, ManifestEntry, Verification, verify, write_manifest};
 pub use crate::record::mcap_file::{MCAP_FILE_NAME, McapRecorder};
 pub use crate::record::memory::{ChannelData, MemoryRecorder};
 pub use crate::record::progress::Progress;
@@ -165,6 +175,9 @@ impl ChannelSpec {
                 self.name
             )));
         }
+        // Linear-time duplicate check (a quadratic scan stalled runs with
+        // ~10⁶ columns before their first step).
+        let mut seen = std::collections::HashSet::with_capacity(self.columns.len());
         for (k, c) in self.columns.iter().enumerate() {
             if let Some(why) = name_problem(c) {
                 return Err(bad(format!("column {} name {c:?} {why}", k + 1)));
@@ -175,7 +188,7 @@ impl ChannelSpec {
                     k + 1
                 )));
             }
-            if self.columns[..k].contains(c) {
+            if !seen.insert(c.as_str()) {
                 return Err(bad(format!("column name {c:?} appears twice")));
             }
         }
@@ -200,9 +213,10 @@ fn name_problem(s: &str) -> Option<&'static str> {
 
 /// Validates a channel list: every spec valid and channel names distinct.
 pub(crate) fn validate_specs(channels: &[ChannelSpec]) -> Result<(), RecordError> {
-    for (k, ch) in channels.iter().enumerate() {
+    let mut seen = std::collections::HashSet::with_capacity(channels.len());
+    for ch in channels {
         ch.validate()?;
-        if channels[..k].iter().any(|o| o.name == ch.name) {
+        if !seen.insert(ch.name.as_str()) {
             return Err(RecordError::InvalidSpec {
                 channel: ch.name.clone(),
                 reason: "two channels have this name".into(),

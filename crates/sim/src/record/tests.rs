@@ -271,7 +271,7 @@ fn csv_round_trip_bit_exact() {
     fill(&mut rec);
     // Nothing under the final name before finish.
     assert!(!dir.path().join("metrics.csv").exists());
-    assert!(dir.path().join("metrics.csv.tmp").exists());
+    assert!(has_tmp(dir.path(), "metrics.csv"));
     rec.finish().unwrap();
     check_csv_dir(dir.path());
     assert!(matches!(rec.finish(), Err(RecordError::State(_))));
@@ -526,7 +526,7 @@ fn mcap_round_trip() {
     assert!(!dir.path().join("run.mcap").exists());
     rec.finish().unwrap();
     check_mcap(&dir.path().join("run.mcap"));
-    assert!(!dir.path().join("run.mcap.tmp").exists());
+    assert!(!has_tmp(dir.path(), "run.mcap"));
 }
 
 #[test]
@@ -586,7 +586,7 @@ fn atomic_writes() {
     let back: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(&p).unwrap()).unwrap();
     assert_eq!(back, v);
-    assert!(!dir.path().join("summary.json.tmp").exists());
+    assert!(!has_tmp(dir.path(), "summary.json"));
 
     // An uncommitted AtomicFile leaves the previous file untouched and no
     // temporary file behind.
@@ -598,7 +598,7 @@ fn atomic_writes() {
     let again: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(&p).unwrap()).unwrap();
     assert_eq!(again, v);
-    assert!(!dir.path().join("summary.json.tmp").exists());
+    assert!(!has_tmp(dir.path(), "summary.json"));
 
     atomic_write(&p, b"replaced").unwrap();
     assert_eq!(std::fs::read(&p).unwrap(), b"replaced");
@@ -631,7 +631,7 @@ fn atomic_writes() {
         f.write_all(b"t,x\n0,1\n").unwrap();
         let err = f.commit().unwrap_err();
         assert!(err.to_string().contains("blocked.csv"), "{err}");
-        assert!(!dir.path().join("blocked.csv.tmp").exists());
+        assert!(!has_tmp(dir.path(), "blocked.csv"));
         assert!(blocked.join("inside").is_dir());
     }
 }
@@ -991,7 +991,7 @@ fn combined_same_files_as_pair(background: bool) {
     fill(&mut comb);
     assert!(!a.path().join("run.mcap").exists());
     assert!(!a.path().join("metrics.csv").exists());
-    assert!(a.path().join("metrics.csv.tmp").exists());
+    assert!(has_tmp(a.path(), "metrics.csv"));
     comb.finish().unwrap();
     let mut pair = MultiRecorder::new()
         .with(Box::new(CsvRecorder::new(b.path())))
@@ -1266,7 +1266,9 @@ fn combined_recorder_reports_write_errors() {
         std::os::unix::fs::symlink("/dev/full", dir.path().join("trajectory.csv.tmp")).unwrap();
         let mut rec = CsvMcapRecorder::new(dir.path()).background(background);
         let (specs, rows) = mixed_rows(400);
+        crate::record::atomic::FIXED_TMP_NAME.with(|f| f.set(true));
         rec.start(&specs).unwrap();
+        crate::record::atomic::FIXED_TMP_NAME.with(|f| f.set(false));
         let mut err = None;
         let mut after_error = 0;
         for (c, t, v) in &rows {
@@ -1298,4 +1300,52 @@ fn combined_recorder_reports_write_errors() {
         let bytes = std::fs::read(dir.path().join("run.mcap")).unwrap();
         assert!(mcap::Summary::read(&bytes).unwrap().is_some());
     }
+}
+
+/// Whether `dir` holds a temporary sibling of `name` (`<name>.<pid>-<k>.tmp`).
+fn has_tmp(dir: &Path, name: &str) -> bool {
+    std::fs::read_dir(dir)
+        .unwrap()
+        .filter_map(|e| e.ok())
+        .any(|e| {
+            let f = e.file_name().to_string_lossy().into_owned();
+            f.starts_with(&format!("{name}.")) && f.ends_with(".tmp")
+        })
+}
+
+#[test]
+fn temporary_names_are_unique_per_process_and_writer() {
+    let a = super::atomic::tmp_path(Path::new("/x/metrics.csv"));
+    let b = super::atomic::tmp_path(Path::new("/x/metrics.csv"));
+    assert_ne!(a, b);
+    let name = a.file_name().unwrap().to_string_lossy().into_owned();
+    let pid = std::process::id().to_string();
+    assert!(
+        name.starts_with(&format!("metrics.csv.{pid}-")) && name.ends_with(".tmp"),
+        "{name}"
+    );
+}
+
+#[test]
+fn two_writers_of_one_name_each_commit_a_whole_file() {
+    // Two atomic files for the same final name, written interleaved: each
+    // has its own temporary file, so the final file is one writer's whole
+    // content (the last commit), never a mixture.
+    use std::io::Write;
+    let dir = TempDir::new("two-writers");
+    let p = dir.path().join("metrics.csv");
+    let mut f1 = AtomicFile::create(&p).unwrap();
+    let mut f2 = AtomicFile::create(&p).unwrap();
+    for k in 0..1000 {
+        writeln!(f1, "one,{k}").unwrap();
+        writeln!(f2, "two,{k},{k}").unwrap();
+    }
+    f1.commit().unwrap();
+    f2.commit().unwrap();
+    let text = std::fs::read_to_string(&p).unwrap();
+    assert_eq!(text.lines().count(), 1000);
+    assert!(text.lines().all(|l| l.starts_with("two,")), "mixed content");
+    assert!(!has_tmp(dir.path(), "metrics.csv"));
+    let written = super::files_written_under(dir.path());
+    assert_eq!(written, vec![p]);
 }

@@ -320,12 +320,22 @@ impl Scenario {
         let ctx = Ctx { src, file };
         let raw: raw::RawScenario = toml::from_str(src).map_err(|e| {
             let (line, column) = e.span().map_or((0, 0), |s| line_col(src, s.start));
+            // The parser gives a position; the field path is read off the
+            // text there ("missing field `x`" names the key inside the table).
+            let msg = e.message();
+            let missing = msg
+                .strip_prefix("missing field `")
+                .and_then(|r| r.split('`').next());
+            let field = match e.span() {
+                Some(s) => super::locate::field_at(src, s.start, missing),
+                None => missing.unwrap_or("<top level>").to_owned(),
+            };
             ScenarioError {
                 file: file.to_owned(),
                 line,
                 column,
-                field: field_from_toml_message(e.message()),
-                message: e.message().trim().to_owned(),
+                field,
+                message: msg.trim().to_owned(),
             }
         })?;
         ctx.scenario(raw)
@@ -374,11 +384,6 @@ impl Scenario {
     pub fn output_dim(&self) -> usize {
         self.r.nrows()
     }
-}
-
-/// Pulls "field `x`" out of serde's messages ("unknown field `x`", "missing field `x`").
-fn field_from_toml_message(msg: &str) -> String {
-    msg.split('`').nth(1).unwrap_or("").to_owned()
 }
 
 struct Ctx<'a> {
