@@ -19,6 +19,7 @@ use paboc_sim::scenario::{PAPER_NAME, Protocol, Scenario};
 mod microgrid_cmd;
 mod perf_cmd;
 mod privacy_cmd;
+mod privacy_study_cmd;
 
 /// `println!` that never panics: when stdout is closed (e.g. `paboc check | head`)
 /// the process exits with code 2 (I/O) instead of panicking; files are written
@@ -102,6 +103,22 @@ enum Command {
         scenario: Option<PathBuf>,
         /// Output directory (eavesdrop.csv, eavesdrop.json, figure).
         #[arg(long, default_value = "out/eavesdrop")]
+        out: PathBuf,
+        /// Also write the Markdown report here (e.g. docs/eavesdrop-paper.md).
+        #[arg(long)]
+        doc: Option<PathBuf>,
+        /// Mask kind to attack with both eavesdroppers instead of the paper-mask
+        /// study: none, paper, paper-secret, multi-exp, dp-laplace, dp-gaussian.
+        #[arg(long)]
+        mask: Option<String>,
+    },
+    /// Privacy study: every mask kind against the naive and the model-fitting
+    /// eavesdropper, one table (docs/privacy.md).
+    PrivacyStudy {
+        /// Scenario file (default: the embedded paper scenario).
+        scenario: Option<PathBuf>,
+        /// Output directory (privacy_study.csv/.json, figure).
+        #[arg(long, default_value = "out/privacy")]
         out: PathBuf,
         /// Also write the Markdown report here (e.g. docs/privacy.md).
         #[arg(long)]
@@ -352,14 +369,44 @@ fn dispatch(cli: Cli) -> Result<u8, Failure> {
             outln!("files written to {}", out.display());
             Ok(0)
         }
-        Command::Eavesdrop { scenario, out, doc } => {
+        Command::Eavesdrop {
+            scenario,
+            out,
+            doc,
+            mask,
+        } => {
             let s = load(scenario.as_deref())?;
             let designs = design_all(&s).map_err(|e| Failure {
                 code: 1,
                 error: e.into(),
             })?;
-            privacy_cmd::eavesdrop_cmd(&s, scenario.as_deref(), &designs, &out, doc.as_deref())
-                .map_err(invalid)?;
+            match mask {
+                Some(kind) => privacy_study_cmd::eavesdrop_mask_cmd(&s, &designs, &kind, &out),
+                None => privacy_cmd::eavesdrop_cmd(
+                    &s,
+                    scenario.as_deref(),
+                    &designs,
+                    &out,
+                    doc.as_deref(),
+                ),
+            }
+            .map_err(invalid)?;
+            Ok(0)
+        }
+        Command::PrivacyStudy { scenario, out, doc } => {
+            let s = load(scenario.as_deref())?;
+            let designs = design_all(&s).map_err(|e| Failure {
+                code: 1,
+                error: e.into(),
+            })?;
+            privacy_study_cmd::privacy_study_cmd(
+                &s,
+                scenario.as_deref(),
+                &designs,
+                &out,
+                doc.as_deref(),
+            )
+            .map_err(invalid)?;
             Ok(0)
         }
         Command::Envelope { scenario, out, doc } => {

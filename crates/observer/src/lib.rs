@@ -52,6 +52,13 @@
 //! estimator of the DC-microgrid case (γᵢ then carries the local signal's
 //! derivative).
 //!
+//! **Masks with per-agent secrets** (module `privacy`, docs/privacy.md):
+//! [`secret_leader_mask`] / [`secret_follower_mask`] (the paper's masks with
+//! parameters drawn from a per-agent key), [`MultiExpMask`] (a sum of damped
+//! oscillations with secret rates, frequencies, phases and amplitudes) and
+//! [`NoiseMask`] (Laplace or Gaussian noise with a decaying scale on a fixed
+//! grid, differentially private for leaders).
+//!
 //! # Use in a simulator
 //!
 //! Per right-hand-side evaluation: fill flat buffers of what is sent
@@ -112,6 +119,7 @@ mod containment;
 mod error;
 mod mask;
 mod observer;
+mod privacy;
 
 pub use containment::containment_error;
 pub use error::ObserverError;
@@ -119,4 +127,8 @@ pub use mask::{AdditiveMask, FollowerMask, LeaderMask, Mask, NoMask, mask_all};
 pub use observer::{
     ConsensusObserver, DistributedObserver, ResilientObserver, STACK_DIM, StandardObserver,
     exp_times,
+};
+pub use privacy::{
+    DampedTerm, MAX_NOISE_DIM, MultiExpMask, NoiseKind, NoiseMask, agent_seed,
+    secret_follower_mask, secret_leader_mask,
 };

@@ -22,7 +22,9 @@ mod paper;
 mod studies;
 
 pub use paper::{comparison_figures, run_figures, topology_figure};
-pub use studies::{EAVESDROP_MIN_WINDOW, eavesdrop_figure, envelope_figure};
+pub use studies::{
+    EAVESDROP_MIN_WINDOW, PRIVACY_FLOOR, eavesdrop_figure, envelope_figure, privacy_study_figure,
+};
 
 use crate::record::figure::{Dash, INK_STROKE, LegendEntry, PROPOSED, STANDARD, Stroke};
 use crate::scenario::Protocol;

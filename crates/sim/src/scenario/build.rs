@@ -172,11 +172,14 @@ impl Scenario {
             )?)),
             _ => None,
         };
-        let leaders = self.leaders.iter().map(|ld| {
+        // Per-agent masks of the kinds other than `paper` (docs/privacy.md).
+        let agent_masks = if proposed { self.agent_masks()? } else { None };
+        let leaders = self.leaders.iter().enumerate().map(|(r, ld)| {
             let leader = Leader::new(ld.x0.as_slice());
-            match &leader_mask {
-                Some(mk) => leader.shared_mask(mk.clone()),
-                None => leader,
+            match (&leader_mask, &agent_masks) {
+                (Some(mk), _) => leader.shared_mask(mk.clone()),
+                (None, Some((lm, _))) => leader.dyn_mask(lm[r].clone()),
+                (None, None) => leader,
             }
         });
         let mut builder = ClosedLoop::builder(self.graph.clone(), exo).leaders(leaders);
@@ -222,6 +225,8 @@ impl Scenario {
             let mut follower = types[t as usize].clone().initial_state(f.x0.as_slice());
             if let Some(mk) = &follower_mask {
                 follower = follower.shared_mask(mk.clone());
+            } else if let Some((_, fm)) = &agent_masks {
+                follower = follower.dyn_mask(fm[i].clone());
             }
             for (layer, to) in [
                 (AttackLayer::Actuator, Layer::Actuator),

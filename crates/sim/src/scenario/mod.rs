@@ -14,13 +14,15 @@
 //! errors name the matrix and the expected size.
 
 mod build;
+mod mask_kind;
 mod raw;
 mod validate;
 
 pub use build::attack_signal;
 pub use validate::{
     AttackEntry, AttackLayer, AttackParams, FigureSettings, FollowerSpec, IntegratorMethod,
-    IntegratorSettings, LeaderSpec, MaskSpec, Protocol, Scenario, SimulationSettings,
+    IntegratorSettings, LeaderSpec, MaskKind, MaskSpec, Masking, Protocol, Scenario,
+    SimulationSettings,
 };
 
 /// The paper's case study (`scenarios/paper.toml`), embedded as the default scenario.

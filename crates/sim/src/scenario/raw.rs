@@ -198,6 +198,37 @@ pub struct RawMasks {
     /// Follower mask.
     #[serde(default)]
     pub follower: Option<Spanned<RawMask>>,
+    /// Mask kind: `paper` (default), `paper-secret`, `multi-exp`,
+    /// `dp-laplace`, `dp-gaussian`.
+    #[serde(default)]
+    pub kind: Option<Spanned<String>>,
+    /// Master key of the per-agent secrets (≥ 0; not published).
+    #[serde(default)]
+    pub key: Option<Spanned<i64>>,
+    /// `multi-exp`: damped terms per component.
+    #[serde(default)]
+    pub terms: Option<Spanned<i64>>,
+    /// `multi-exp`: smallest decay rate.
+    #[serde(default)]
+    pub rate_min: Option<Spanned<f64>>,
+    /// `multi-exp`: largest decay rate.
+    #[serde(default)]
+    pub rate_max: Option<Spanned<f64>>,
+    /// `dp-*`: sample grid Δ (s).
+    #[serde(default)]
+    pub noise_grid: Option<Spanned<f64>>,
+    /// `dp-*`: initial noise scale b₀.
+    #[serde(default)]
+    pub noise_scale: Option<Spanned<f64>>,
+    /// `dp-*`: decay rate λ of the scale.
+    #[serde(default)]
+    pub noise_decay: Option<Spanned<f64>>,
+    /// `dp-*`: adjacency radius α of the stated budget (‖x − x'‖ ≤ α).
+    #[serde(default)]
+    pub sensitivity: Option<Spanned<f64>>,
+    /// `dp-gaussian`: δ of the (ε, δ) budget.
+    #[serde(default)]
+    pub dp_delta: Option<Spanned<f64>>,
 }
 
 /// One mask's parameters.

@@ -8,6 +8,7 @@ use paboc_graph::SignedDigraph;
 use serde::Serialize;
 use toml::Spanned;
 
+pub use super::mask_kind::{MaskKind, Masking};
 use super::raw::{self, RawMatrix};
 use super::{ScenarioError, line_col};
 
@@ -301,6 +302,11 @@ pub struct Scenario {
     pub leader_mask: Option<MaskSpec>,
     /// Follower mask (`None`: unmasked).
     pub follower_mask: Option<MaskSpec>,
+    /// Which masks the proposed protocol applies (`[masks] kind`, `key`).
+    /// For [`MaskKind::Paper`] the masks are `leader_mask` / `follower_mask`;
+    /// for the other kinds those are `None` and every agent's mask is built
+    /// from the kind and the key ([`Scenario::agent_masks`]).
+    pub masking: Masking,
     /// Attacks.
     pub attacks: Vec<AttackEntry>,
     /// Run settings.
@@ -381,13 +387,13 @@ fn field_from_toml_message(msg: &str) -> String {
     msg.split('`').nth(1).unwrap_or("").to_owned()
 }
 
-struct Ctx<'a> {
-    src: &'a str,
-    file: &'a str,
+pub(super) struct Ctx<'a> {
+    pub(super) src: &'a str,
+    pub(super) file: &'a str,
 }
 
 impl Ctx<'_> {
-    fn err(
+    pub(super) fn err(
         &self,
         span: Range<usize>,
         field: impl Into<String>,
@@ -479,7 +485,7 @@ impl Ctx<'_> {
         Ok(data.clone())
     }
 
-    fn positive(&self, v: &Spanned<f64>, field: &str) -> Result<f64, ScenarioError> {
+    pub(super) fn positive(&self, v: &Spanned<f64>, field: &str) -> Result<f64, ScenarioError> {
         let x = *v.get_ref();
         if !(x.is_finite() && x > 0.0) {
             return Err(self.err(v.span(), field, format!("is {x}: must be finite and > 0")));
@@ -487,7 +493,7 @@ impl Ctx<'_> {
         Ok(x)
     }
 
-    fn finite(&self, v: &Spanned<f64>, field: &str) -> Result<f64, ScenarioError> {
+    pub(super) fn finite(&self, v: &Spanned<f64>, field: &str) -> Result<f64, ScenarioError> {
         let x = *v.get_ref();
         if !x.is_finite() {
             return Err(self.err(v.span(), field, format!("is {x}: must be finite")));
@@ -718,6 +724,10 @@ impl Ctx<'_> {
             Some(mk) => Some(self.mask(mk, "masks.follower", l, false)?),
             None => None,
         };
+        let masking = match raw.masks.as_ref() {
+            Some(m) => self.masking(m, l)?,
+            None => Masking::default(),
+        };
 
         // Attacks.
         let mut attacks = Vec::with_capacity(raw.attack.len());
@@ -927,6 +937,7 @@ impl Ctx<'_> {
             beta_min,
             leader_mask,
             follower_mask,
+            masking,
             attacks,
             simulation: SimulationSettings {
                 protocol,

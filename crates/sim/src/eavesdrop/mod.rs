@@ -35,6 +35,10 @@
 //! least-squares estimation of nonlinear parameters", SIAM J. Appl. Math. 11
 //! (1963); J. Nocedal, S. J. Wright, Numerical Optimization (2006), §10.3.
 
+pub mod lm;
+pub mod models;
+pub mod study;
+
 use std::path::Path;
 
 use nalgebra::{DMatrix, DVector};
