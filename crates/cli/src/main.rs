@@ -20,6 +20,7 @@ mod microgrid_cmd;
 mod output;
 mod perf_cmd;
 mod privacy_cmd;
+mod privacy_study_cmd;
 mod sweep_cmd;
 
 use output::Signals;
@@ -118,6 +119,22 @@ enum Command {
         scenario: Option<PathBuf>,
         /// Output directory (eavesdrop.csv, eavesdrop.json, figure).
         #[arg(long, default_value = "out/eavesdrop")]
+        out: PathBuf,
+        /// Also write the Markdown report here (e.g. docs/eavesdrop-paper.md).
+        #[arg(long)]
+        doc: Option<PathBuf>,
+        /// Mask kind to attack with both eavesdroppers instead of the paper-mask
+        /// study: none, paper, paper-secret, multi-exp, dp-laplace, dp-gaussian.
+        #[arg(long)]
+        mask: Option<String>,
+    },
+    /// Privacy study: every mask kind against the naive and the model-fitting
+    /// eavesdropper, one table (docs/privacy.md).
+    PrivacyStudy {
+        /// Scenario file (default: the embedded paper scenario).
+        scenario: Option<PathBuf>,
+        /// Output directory (privacy_study.csv/.json, figure).
+        #[arg(long, default_value = "out/privacy")]
         out: PathBuf,
         /// Also write the Markdown report here (e.g. docs/privacy.md).
         #[arg(long)]
@@ -395,7 +412,12 @@ fn dispatch(cli: Cli) -> Result<u8, Failure> {
             outln!("files written to {}", out.display());
             Ok(sig.code_or(diagnostic_code(&[&r])))
         }
-        Command::Eavesdrop { scenario, out, doc } => {
+        Command::Eavesdrop {
+            scenario,
+            out,
+            doc,
+            mask,
+        } => {
             let s = load(scenario.as_deref())?;
             let designs = design_all(&s).map_err(|e| Failure {
                 code: 1,
@@ -403,15 +425,35 @@ fn dispatch(cli: Cli) -> Result<u8, Failure> {
             })?;
             let sig = Signals::install();
             let _lock = output::lock(&out, wait_lock, &sig).map_err(invalid)?;
-            let r = privacy_cmd::eavesdrop_cmd(
+            let r = match mask {
+                Some(kind) => privacy_study_cmd::eavesdrop_mask_cmd(&s, &designs, &kind, &out),
+                None => privacy_cmd::eavesdrop_cmd(
+                    &s,
+                    scenario.as_deref(),
+                    &designs,
+                    &out,
+                    doc.as_deref(),
+                    &sig.stop,
+                ),
+            };
+            finish_study(r, &out, "eavesdrop", &sig)
+        }
+        Command::PrivacyStudy { scenario, out, doc } => {
+            let s = load(scenario.as_deref())?;
+            let designs = design_all(&s).map_err(|e| Failure {
+                code: 1,
+                error: e.into(),
+            })?;
+            let sig = Signals::install();
+            let _lock = output::lock(&out, wait_lock, &sig).map_err(invalid)?;
+            let r = privacy_study_cmd::privacy_study_cmd(
                 &s,
                 scenario.as_deref(),
                 &designs,
                 &out,
                 doc.as_deref(),
-                &sig.stop,
             );
-            finish_study(r, &out, "eavesdrop", &sig)
+            finish_study(r, &out, "privacy-study", &sig)
         }
         Command::Envelope { scenario, out, doc } => {
             let s = load(scenario.as_deref())?;

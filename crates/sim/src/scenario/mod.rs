@@ -15,13 +15,15 @@
 
 mod build;
 mod locate;
+mod mask_kind;
 mod raw;
 mod validate;
 
 pub use build::attack_signal;
 pub use validate::{
     AttackEntry, AttackLayer, AttackParams, FigureSettings, FollowerSpec, IntegratorMethod,
-    IntegratorSettings, LeaderSpec, MaskSpec, Protocol, Scenario, SimulationSettings,
+    IntegratorSettings, LeaderSpec, MaskKind, MaskSpec, Masking, Protocol, Scenario,
+    SimulationSettings,
 };
 
 /// The paper's case study (`scenarios/paper.toml`), embedded as the default scenario.
