@@ -14,6 +14,7 @@
 //! errors name the matrix and the expected size.
 
 mod build;
+pub mod overrides;
 mod raw;
 mod validate;
 
