@@ -16,6 +16,7 @@
 mod build;
 mod locate;
 mod mask_kind;
+pub mod overrides;
 mod raw;
 mod validate;
 
