@@ -1,29 +1,18 @@
 //! The `paboc` binary: exit codes and outputs of its commands.
 
 use std::path::PathBuf;
-use std::process::Command;
 
-fn paboc() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_paboc"))
-}
+mod common;
+use common::{paboc, stdout_ok};
 
 fn tmp(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("paboc-cli-test-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).expect("temp dir");
-    d
+    common::tmp("paboc-cli-test", name)
 }
 
 #[test]
 fn check_on_the_paper_graph_reports_balance_reachability_and_w() {
     let out = paboc().arg("check").output().expect("runs");
-    let text = String::from_utf8_lossy(&out.stdout);
-    assert_eq!(
-        out.status.code(),
-        Some(0),
-        "{text}\n{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    let text = stdout_ok(&out);
     assert!(text.contains("bipartition {1, 2, 5} / {3, 4, 6}"), "{text}");
     assert!(
         text.contains("every follower has a directed path from a leader"),
@@ -160,13 +149,7 @@ fn bench_prints_the_scaling_table() {
         .arg(&d)
         .output()
         .expect("runs");
-    let text = String::from_utf8_lossy(&out.stdout);
-    assert_eq!(
-        out.status.code(),
-        Some(0),
-        "{text}\n{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    let text = stdout_ok(&out);
     assert!(text.contains("median"), "{text}");
     assert!(text.contains("memory bandwidth (triad"), "{text}");
     for n in ["30", "60"] {

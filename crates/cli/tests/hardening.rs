@@ -7,15 +7,27 @@ use std::process::{Command, Output};
 
 use paboc_sim::scenario::PAPER_TOML;
 
-fn paboc() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_paboc"))
-}
+mod common;
+use common::paboc;
 
 fn tmp(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("paboc-hardening-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).expect("temp dir");
-    d
+    common::tmp("paboc-hardening", name)
+}
+
+/// `paboc run SCENARIO --no-figures --out OUT`; asserts exit code 0 and
+/// returns stdout and stderr.
+fn run_ok(scenario: &Path, out: &Path) -> String {
+    let o = paboc()
+        .arg("run")
+        .arg(scenario)
+        .arg("--no-figures")
+        .arg("--out")
+        .arg(out)
+        .output()
+        .expect("runs");
+    let t = text(&o);
+    assert_eq!(o.status.code(), Some(0), "{t}");
+    t
 }
 
 /// The paper scenario with `from` replaced (once) by `to`, written to a temp file.
@@ -210,16 +222,7 @@ fn blow_up_stops_cleanly_with_complete_files() {
         ],
     );
     let out = d.join("out");
-    let o = paboc()
-        .arg("run")
-        .arg(&f)
-        .arg("--no-figures")
-        .arg("--out")
-        .arg(&out)
-        .output()
-        .expect("runs");
-    let t = text(&o);
-    assert_eq!(o.status.code(), Some(0), "{t}");
+    let t = run_ok(&f, &out);
     assert!(t.contains("blow-up bound"), "{t}");
     let s = summary(&out);
     assert_eq!(s["status"]["kind"], "blow_up", "{s}");
@@ -245,16 +248,7 @@ fn exp_theta_overflow_stops_with_a_clear_message() {
         )],
     );
     let out = d.join("out");
-    let o = paboc()
-        .arg("run")
-        .arg(&f)
-        .arg("--no-figures")
-        .arg("--out")
-        .arg(&out)
-        .output()
-        .expect("runs");
-    let t = text(&o);
-    assert_eq!(o.status.code(), Some(0), "{t}");
+    let t = run_ok(&f, &out);
     assert!(t.contains("stopped"), "{t}");
     let s = summary(&out);
     let kind = s["status"]["kind"].as_str().expect("kind").to_owned();

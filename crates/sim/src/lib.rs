@@ -52,6 +52,12 @@ pub mod run;
 pub mod scale;
 pub mod scenario;
 
+/// The code blocks of the workspace README ("Use as a library"), compiled and
+/// run as doctests so that the snippet there cannot go stale.
+#[cfg(doctest)]
+#[doc = include_str!("../../../README.md")]
+mod readme {}
+
 use std::path::PathBuf;
 
 /// Errors of the simulation crate, wrapping those of the layers below.
