@@ -56,6 +56,12 @@ pub mod scenario;
 /// `paboc_sim::integrate::…` paths keep working).
 pub use paboc_ode as integrate;
 
+/// The code blocks of the workspace README ("Use as a library"), compiled and
+/// run as doctests so that the snippet there cannot go stale.
+#[cfg(doctest)]
+#[doc = include_str!("../../../README.md")]
+mod readme {}
+
 use std::path::PathBuf;
 
 /// Errors of the simulation crate, wrapping those of the layers below.
