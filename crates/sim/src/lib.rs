@@ -44,13 +44,16 @@ pub mod envelope;
 pub mod figures;
 pub mod generate;
 pub mod hull;
-pub mod integrate;
 pub mod metrics;
 pub mod microgrid;
 pub mod record;
 pub mod run;
 pub mod scale;
 pub mod scenario;
+
+/// The integrators, re-exported from [`paboc_ode`] (they lived here before the crate split;
+/// `paboc_sim::integrate::…` paths keep working).
+pub use paboc_ode as integrate;
 
 use std::path::PathBuf;
 

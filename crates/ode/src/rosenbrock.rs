@@ -1,62 +1,21 @@
-//! Coefficient tables of the integration methods.
+//! Linearly implicit Rosenbrock (W-)methods in Hairer's transformed form: the tableaux of
+//! ROS34PW2 and RODAS4, one step attempt, the Jacobian update (analytic or finite differences)
+//! and RODAS's dense output. Step-size control is in `control.rs`, the linear algebra in
+//! `linear.rs`.
+//!
+//! A step solves, for `i = 1..s`,
+//! `(I/(hγ) − J)·Uᵢ = f(tₙ + αᵢh, yₙ + Σⱼ<ᵢ aᵢⱼUⱼ) + Σⱼ<ᵢ (cᵢⱼ/h)·Uⱼ + γᵢ·h·∂f/∂t`
+//! with one LU of `I/(hγ) − J`, then `yₙ₊₁ = yₙ + Σ mᵢUᵢ` and the error estimate `Σ eᵢUᵢ`.
+//!
+//! References: E. Hairer, G. Wanner, *Solving Ordinary Differential Equations II*, 2nd ed.,
+//! Springer 1996, §IV.7 (transformed form, RODAS4, code `rodas.f`); J. Rang, L. Angermann,
+//! "New Rosenbrock W-methods of order 3 for partial differential algebraic equations of index
+//! 1", BIT 45 (2005) 761–787 (ROS34PW2).
 
-/// Dormand–Prince 5(4) nodes `c₂..c₇`.
-pub(crate) const DP_C: [f64; 7] = [0.0, 1.0 / 5.0, 3.0 / 10.0, 4.0 / 5.0, 8.0 / 9.0, 1.0, 1.0];
-
-/// Dormand–Prince 5(4) coupling coefficients; row `i` holds `a_{i+1, j}` (row 6 = the 5th-order
-/// weights `b`, which makes stage 7 the FSAL evaluation `f(t+h, y₁)`).
-pub(crate) const DP_A: [[f64; 6]; 7] = [
-    [0.0; 6],
-    [1.0 / 5.0, 0.0, 0.0, 0.0, 0.0, 0.0],
-    [3.0 / 40.0, 9.0 / 40.0, 0.0, 0.0, 0.0, 0.0],
-    [44.0 / 45.0, -56.0 / 15.0, 32.0 / 9.0, 0.0, 0.0, 0.0],
-    [
-        19372.0 / 6561.0,
-        -25360.0 / 2187.0,
-        64448.0 / 6561.0,
-        -212.0 / 729.0,
-        0.0,
-        0.0,
-    ],
-    [
-        9017.0 / 3168.0,
-        -355.0 / 33.0,
-        46732.0 / 5247.0,
-        49.0 / 176.0,
-        -5103.0 / 18656.0,
-        0.0,
-    ],
-    [
-        35.0 / 384.0,
-        0.0,
-        500.0 / 1113.0,
-        125.0 / 192.0,
-        -2187.0 / 6784.0,
-        11.0 / 84.0,
-    ],
-];
-
-/// Dormand–Prince error weights `b − b̂` over the seven stages.
-pub(crate) const DP_E: [f64; 7] = [
-    71.0 / 57600.0,
-    0.0,
-    -71.0 / 16695.0,
-    71.0 / 1920.0,
-    -17253.0 / 339200.0,
-    22.0 / 525.0,
-    -1.0 / 40.0,
-];
-
-/// Shampine's (1986) 4th-order continuous extension of Dormand–Prince, in Hairer's DOPRI5 form.
-pub(crate) const DP_D: [f64; 7] = [
-    -12715105075.0 / 11282082432.0,
-    0.0,
-    87487479700.0 / 32700410799.0,
-    -10690763975.0 / 1880347072.0,
-    701980252875.0 / 199316789632.0,
-    -1453857185.0 / 822651844.0,
-    69997945.0 / 29380423.0,
-];
+use crate::OdeSystem;
+use crate::jacobian::{fd_jacobian_coloured, fd_jacobian_dense};
+use crate::linear::LinearSolver;
+use crate::solver::{Solver, StepFail, all_finite, combine, eval};
 
 /// Maximum number of Rosenbrock stages supported.
 pub(crate) const MAX_STAGES: usize = 6;
@@ -258,6 +217,177 @@ impl RosTableau {
             q,
             dense,
             default_max_age,
+        }
+    }
+}
+
+impl<L: LinearSolver> Solver<L> {
+    /// Evaluates the Jacobian (analytic or finite differences) at `(t, y)` using `f = f(t, y)`,
+    /// and `∂f/∂t` for non-autonomous systems (Rosenbrock methods only).
+    pub(crate) fn evaluate_jacobian<S>(
+        &mut self,
+        system: &mut S,
+        t: f64,
+    ) -> Result<(), StepFail<S::Error>>
+    where
+        S: OdeSystem + ?Sized,
+    {
+        self.stats.jacobian_evals += 1;
+        let mut done = false;
+        if self.analytic != Some(false) {
+            self.jac.fill_zero();
+            match system.jacobian(t, &self.y, &mut self.jac) {
+                // An analytic Jacobian that writes outside the declared sparsity pattern
+                // cannot be stored sparse: finite differences on the pattern take over.
+                Some(Ok(())) if self.jac.outside_pattern() => self.analytic = Some(false),
+                Some(Ok(())) => {
+                    self.analytic = Some(true);
+                    done = true;
+                }
+                Some(Err(e)) => return Err(StepFail::Rhs(e)),
+                None => self.analytic = Some(false),
+            }
+        }
+        let before = self.stats.rhs_evals;
+        if !done {
+            match &self.pattern {
+                Some((pattern, colouring)) => fd_jacobian_coloured(
+                    system,
+                    &mut self.stats,
+                    t,
+                    &self.y,
+                    &self.f,
+                    &mut self.ypert,
+                    &mut self.fpert,
+                    &mut self.jac,
+                    pattern,
+                    colouring,
+                )
+                .map_err(StepFail::Rhs)?,
+                None => fd_jacobian_dense(
+                    system,
+                    &mut self.stats,
+                    t,
+                    &self.y,
+                    &self.f,
+                    &mut self.ypert,
+                    &mut self.fpert,
+                    &mut self.jac,
+                )
+                .map_err(StepFail::Rhs)?,
+            }
+        }
+        if !self.autonomous {
+            let dt = (f64::EPSILON * t.abs().max(1e-5)).sqrt();
+            let t_pert = t + dt;
+            let dt = t_pert - t;
+            eval(system, &mut self.stats, t_pert, &self.y, &mut self.ft).map_err(StepFail::Rhs)?;
+            for (d, f0) in self.ft.iter_mut().zip(&self.f) {
+                *d = (*d - f0) / dt;
+            }
+        }
+        self.stats.jacobian_rhs_evals += self.stats.rhs_evals - before;
+        self.need_jac = false;
+        self.jac_fresh = true;
+        self.jac_age = 0;
+        self.lu_shift = f64::NAN;
+        if !self.jac.is_finite() || !all_finite(&self.ft) {
+            return Err(StepFail::NonFinite);
+        }
+        Ok(())
+    }
+
+    /// One Rosenbrock attempt in transformed form; returns the error norm.
+    pub(crate) fn ros_step<S>(
+        &mut self,
+        system: &mut S,
+        t: f64,
+        h: f64,
+    ) -> Result<f64, StepFail<S::Error>>
+    where
+        S: OdeSystem + ?Sized,
+    {
+        let n = self.n;
+        if self.need_jac {
+            self.evaluate_jacobian(system, t)?;
+        }
+        let Some(tab) = self.ros.as_ref() else {
+            return Err(StepFail::NonFinite);
+        };
+        let shift = 1.0 / (h * tab.gamma);
+        if shift != self.lu_shift {
+            self.stats.lu_factorizations += 1;
+            self.lu_shift = f64::NAN;
+            self.lin
+                .factor(&self.jac, shift)
+                .map_err(|_| StepFail::Singular)?;
+            self.lu_shift = shift;
+        }
+        for s in 0..tab.s {
+            let (done, rest) = self.stages.split_at_mut(s * n);
+            let u = &mut rest[..n];
+            if s == 0 {
+                u.copy_from_slice(&self.f);
+            } else {
+                combine(&mut self.tmp, &self.y, 1.0, &tab.a[s][..s], done, n);
+                eval(system, &mut self.stats, t + tab.alpha[s] * h, &self.tmp, u)
+                    .map_err(StepFail::Rhs)?;
+                for j in 0..s {
+                    let c = tab.c[s][j] / h;
+                    if c != 0.0 {
+                        for (x, uj) in u.iter_mut().zip(&done[j * n..(j + 1) * n]) {
+                            *x += c * uj;
+                        }
+                    }
+                }
+            }
+            if !self.autonomous && tab.gamma_i[s] != 0.0 {
+                let g = tab.gamma_i[s] * h;
+                for (x, d) in u.iter_mut().zip(&self.ft) {
+                    *x += g * d;
+                }
+            }
+            self.lin.solve_in_place(u);
+            self.stats.linear_solves += 1;
+        }
+        let s = tab.s;
+        combine(&mut self.y_new, &self.y, 1.0, &tab.m[..s], &self.stages, n);
+        self.err.fill(0.0);
+        for j in 0..s {
+            let e = tab.e[j];
+            if e != 0.0 {
+                for (x, u) in self.err.iter_mut().zip(&self.stages[j * n..(j + 1) * n]) {
+                    *x += e * u;
+                }
+            }
+        }
+        let err = self.error_norm();
+        if err.is_finite() {
+            Ok(err)
+        } else {
+            Err(StepFail::NonFinite)
+        }
+    }
+
+    /// RODAS's dense coefficients `d₂ = Σ D2ⱼUⱼ`, `d₃ = Σ D3ⱼUⱼ` of the last step in `dense`.
+    pub(crate) fn prepare_dense_rodas(&mut self) {
+        let n = self.n;
+        let Some(RosTableau {
+            dense: RosDense::Rodas { d2, d3 },
+            ..
+        }) = &self.ros
+        else {
+            return;
+        };
+        let (a, b) = self.dense.split_at_mut(n);
+        a.fill(0.0);
+        b.fill(0.0);
+        for j in 0..5 {
+            let u = &self.stages[j * n..(j + 1) * n];
+            for i in 0..n {
+                a[i] += d2[j] * u[i];
+                b[i] += d3[j] * u[i];
+            }
         }
     }
 }

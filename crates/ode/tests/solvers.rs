@@ -1,10 +1,11 @@
 //! Tests of the integrators: closed-form problems, observed orders, dense output, stiffness,
 //! non-smooth right-hand sides, clean stops and the coloured finite-difference Jacobian.
 
-use super::*;
+use paboc_ode::*;
 use proptest::prelude::*;
 use proptest::test_runner::{FileFailurePersistence, RngSeed};
 use std::convert::Infallible;
+use std::ops::ControlFlow;
 
 const ROS34: Method = Method::Rosenbrock(RosenbrockScheme::Ros34pw2);
 const RODAS4: Method = Method::Rosenbrock(RosenbrockScheme::Rodas4);
@@ -237,14 +238,12 @@ impl OdeSystem for Patterned {
 }
 
 fn opts_fixed(h: f64) -> Options {
-    // Every step accepted (huge tolerances) and h never grows past h: a fixed-step run.
-    Options::builder()
-        .rtol(1e10)
-        .atol(1e10)
-        .h0(h)
-        .h_max(h)
-        .build()
-        .unwrap()
+    fixed_builder(h).build().unwrap()
+}
+
+/// Every step accepted (huge tolerances) and h never grows past h: a fixed-step run.
+fn fixed_builder(h: f64) -> OptionsBuilder {
+    Options::builder().rtol(1e10).atol(1e10).h0(h).h_max(h)
 }
 
 fn run_end<S: OdeSystem>(
@@ -350,8 +349,7 @@ fn ros34pw2_keeps_order_3_with_a_frozen_jacobian() {
     let mut errs_rodas = Vec::new();
     for n in [20, 40, 80, 160] {
         let h = t_end / n as f64;
-        let mut o = opts_fixed(h);
-        o.jacobian_max_age = Some(u32::MAX);
+        let o = fixed_builder(h).jacobian_max_age(u32::MAX).build().unwrap();
         hs.push(h);
         // Nonlinear: Van der Pol μ = 1 (the Jacobian changes along the solution).
         let reference = run_end(
@@ -484,8 +482,10 @@ fn dense_output_order() {
         let mut errs = Vec::new();
         for n in [16, 32, 64, 128] {
             let h = t_end / n as f64;
-            let mut o = opts_fixed(h);
-            o.dt_rec = Some(h * 0.37 * 4.0 / 3.0);
+            let o = fixed_builder(h)
+                .record_interval(h * 0.37 * 4.0 / 3.0)
+                .build()
+                .unwrap();
             let mut worst: f64 = 0.0;
             integrate(
                 &mut Oscillator,

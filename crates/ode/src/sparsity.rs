@@ -9,7 +9,7 @@
 //! References: A. R. Curtis, M. J. D. Powell, J. K. Reid, "On the estimation of sparse Jacobian
 //! matrices", J. Inst. Math. Appl. 13 (1974) 117–119.
 
-use crate::integrate::IntegrateError;
+use crate::IntegrateError;
 
 /// The structural non-zeros of an `n × n` Jacobian, stored by columns (compressed sparse column).
 ///
