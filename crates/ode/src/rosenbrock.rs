@@ -369,8 +369,6 @@ impl<L: LinearSolver> Solver<L> {
         }
     }
 
-    /// Delivers the record points in `(t, t_new]` (or the step end when there is no grid).
-
     /// RODAS's dense coefficients `d₂ = Σ D2ⱼUⱼ`, `d₃ = Σ D3ⱼUⱼ` of the last step in `dense`.
     pub(crate) fn prepare_dense_rodas(&mut self) {
         let n = self.n;
