@@ -14,7 +14,8 @@ use paboc_sim::compare::compare;
 use paboc_sim::design::design_all;
 use paboc_sim::figures::run_figures;
 use paboc_sim::run::{RunConfig, RunResult, run};
-use paboc_sim::scenario::{PAPER_NAME, Protocol, Scenario};
+use paboc_sim::scenario::overrides::{Override, from_file_with, parse_with};
+use paboc_sim::scenario::{PAPER_NAME, PAPER_TOML, Protocol, Scenario};
 
 mod microgrid_cmd;
 mod perf_cmd;
@@ -66,6 +67,10 @@ enum Command {
     Check {
         /// Scenario file (default: the embedded paper scenario).
         scenario: Option<PathBuf>,
+        /// Override a scenario value before validation, e.g. `--set gains.q=2`
+        /// or `--set attack[0].kappa=0.1` (repeatable; docs/scenario-format.md).
+        #[arg(long = "set", value_name = "KEY=VALUE")]
+        set: Vec<Override>,
         /// Print the report as JSON.
         #[arg(long)]
         json: bool,
@@ -74,6 +79,10 @@ enum Command {
     Design {
         /// Scenario file (default: the embedded paper scenario).
         scenario: Option<PathBuf>,
+        /// Override a scenario value before validation, e.g. `--set gains.q=2`
+        /// or `--set attack[0].kappa=0.1` (repeatable; docs/scenario-format.md).
+        #[arg(long = "set", value_name = "KEY=VALUE")]
+        set: Vec<Override>,
         /// Print one JSON object.
         #[arg(long)]
         json: bool,
@@ -82,6 +91,10 @@ enum Command {
     Run {
         /// Scenario file (default: the embedded paper scenario).
         scenario: Option<PathBuf>,
+        /// Override a scenario value before validation, e.g. `--set gains.q=2`
+        /// or `--set attack[0].kappa=0.1` (repeatable; docs/scenario-format.md).
+        #[arg(long = "set", value_name = "KEY=VALUE")]
+        set: Vec<Override>,
         /// Protocol (default: the scenario's).
         #[arg(long, value_enum)]
         protocol: Option<ProtocolArg>,
@@ -100,6 +113,10 @@ enum Command {
     Eavesdrop {
         /// Scenario file (default: the embedded paper scenario).
         scenario: Option<PathBuf>,
+        /// Override a scenario value before validation, e.g. `--set gains.q=2`
+        /// or `--set attack[0].kappa=0.1` (repeatable; docs/scenario-format.md).
+        #[arg(long = "set", value_name = "KEY=VALUE")]
+        set: Vec<Override>,
         /// Output directory (eavesdrop.csv, eavesdrop.json, figure).
         #[arg(long, default_value = "out/eavesdrop")]
         out: PathBuf,
@@ -112,6 +129,10 @@ enum Command {
     Envelope {
         /// Scenario file (default: the embedded paper scenario).
         scenario: Option<PathBuf>,
+        /// Override a scenario value before validation, e.g. `--set gains.q=2`
+        /// or `--set attack[0].kappa=0.1` (repeatable; docs/scenario-format.md).
+        #[arg(long = "set", value_name = "KEY=VALUE")]
+        set: Vec<Override>,
         /// Output directory (envelope.csv).
         #[arg(long, default_value = "out/envelope")]
         out: PathBuf,
@@ -124,6 +145,10 @@ enum Command {
     Microgrid {
         /// Microgrid scenario file (default: the embedded scenarios/microgrid.toml).
         scenario: Option<PathBuf>,
+        /// Override a scenario value before validation, e.g. `--set gains.q=2`
+        /// or `--set attack[0].kappa=0.1` (repeatable; docs/scenario-format.md).
+        #[arg(long = "set", value_name = "KEY=VALUE")]
+        set: Vec<Override>,
         /// Controller(s) to run (default: both, with comparison figures).
         #[arg(long, value_enum, default_value = "both")]
         controller: microgrid_cmd::ControllerArg,
@@ -141,6 +166,10 @@ enum Command {
     Compare {
         /// Scenario file (default: the embedded paper scenario).
         scenario: Option<PathBuf>,
+        /// Override a scenario value before validation, e.g. `--set gains.q=2`
+        /// or `--set attack[0].kappa=0.1` (repeatable; docs/scenario-format.md).
+        #[arg(long = "set", value_name = "KEY=VALUE")]
+        set: Vec<Override>,
         /// End time in seconds (default: the scenario's).
         #[arg(long)]
         t_end: Option<f64>,
@@ -203,6 +232,10 @@ enum Command {
     Sweep {
         /// Scenario file (default: the embedded paper scenario).
         scenario: Option<PathBuf>,
+        /// Override a scenario value before validation, e.g. `--set gains.q=2`
+        /// or `--set attack[0].kappa=0.1` (repeatable; docs/scenario-format.md).
+        #[arg(long = "set", value_name = "KEY=VALUE")]
+        set: Vec<Override>,
         /// Seeds A..B (B exclusive).
         #[arg(long)]
         seeds: String,
@@ -248,19 +281,41 @@ fn main() -> ExitCode {
     }
 }
 
-fn load(path: Option<&Path>) -> Result<Scenario, Failure> {
+fn load(path: Option<&Path>, set: &[Override]) -> Result<Scenario, Failure> {
     match path {
-        Some(p) => Scenario::from_file(p).map_err(invalid),
-        None => {
-            Scenario::from_toml_str(paboc_sim::scenario::PAPER_TOML, PAPER_NAME).map_err(invalid)
-        }
+        Some(p) => from_file_with(p, set, Scenario::from_toml_str),
+        None => parse_with(PAPER_TOML, PAPER_NAME, set, Scenario::from_toml_str),
     }
+    .map_err(invalid)
+}
+
+/// Records the overrides in `dir/summary.json` (`"overrides": ["KEY=VALUE", ..]`).
+fn record_overrides(dir: &Path, set: &[Override]) -> Result<(), Failure> {
+    let path = dir.join("summary.json");
+    let Ok(text) = std::fs::read_to_string(&path) else {
+        return Ok(());
+    };
+    let mut v: serde_json::Value = serde_json::from_str(&text).map_err(invalid)?;
+    if let serde_json::Value::Object(map) = &mut v {
+        let list: Vec<String> = set
+            .iter()
+            .map(|o| format!("{}={}", o.key, o.value))
+            .collect();
+        map.insert("overrides".into(), list.into());
+    }
+    let out = serde_json::to_string_pretty(&v).map_err(invalid)?;
+    std::fs::write(&path, out + "\n")
+        .map_err(|e| invalid(anyhow::anyhow!("{}: {e}", path.display())))
 }
 
 fn dispatch(cli: Cli) -> Result<u8, Failure> {
     match cli.command {
-        Command::Check { scenario, json } => {
-            let s = load(scenario.as_deref())?;
+        Command::Check {
+            scenario,
+            set,
+            json,
+        } => {
+            let s = load(scenario.as_deref(), &set)?;
             let report = assumption_report(&s);
             if json {
                 let text = serde_json::to_string_pretty(&report).map_err(invalid)?;
@@ -270,8 +325,12 @@ fn dispatch(cli: Cli) -> Result<u8, Failure> {
             }
             Ok(if report.holds() { 0 } else { 1 })
         }
-        Command::Design { scenario, json } => {
-            let s = load(scenario.as_deref())?;
+        Command::Design {
+            scenario,
+            set,
+            json,
+        } => {
+            let s = load(scenario.as_deref(), &set)?;
             let designs = design_all(&s).map_err(|e| Failure {
                 code: 1,
                 error: e.into(),
@@ -329,12 +388,13 @@ fn dispatch(cli: Cli) -> Result<u8, Failure> {
         }
         Command::Run {
             scenario,
+            set,
             protocol,
             t_end,
             out,
             no_figures,
         } => {
-            let s = load(scenario.as_deref())?;
+            let s = load(scenario.as_deref(), &set)?;
             let designs = design_all(&s).map_err(|e| Failure {
                 code: 1,
                 error: e.into(),
@@ -345,6 +405,7 @@ fn dispatch(cli: Cli) -> Result<u8, Failure> {
             cfg.progress = std::io::stderr().is_terminal();
             cfg.stop = Some(stop_flag());
             let r = run(&s, &designs, &cfg).map_err(invalid)?;
+            record_overrides(&out, &set)?;
             if !no_figures {
                 run_figures(&s, &r, &out).map_err(invalid)?;
             }
@@ -352,8 +413,13 @@ fn dispatch(cli: Cli) -> Result<u8, Failure> {
             outln!("files written to {}", out.display());
             Ok(0)
         }
-        Command::Eavesdrop { scenario, out, doc } => {
-            let s = load(scenario.as_deref())?;
+        Command::Eavesdrop {
+            scenario,
+            set,
+            out,
+            doc,
+        } => {
+            let s = load(scenario.as_deref(), &set)?;
             let designs = design_all(&s).map_err(|e| Failure {
                 code: 1,
                 error: e.into(),
@@ -362,8 +428,13 @@ fn dispatch(cli: Cli) -> Result<u8, Failure> {
                 .map_err(invalid)?;
             Ok(0)
         }
-        Command::Envelope { scenario, out, doc } => {
-            let s = load(scenario.as_deref())?;
+        Command::Envelope {
+            scenario,
+            set,
+            out,
+            doc,
+        } => {
+            let s = load(scenario.as_deref(), &set)?;
             let designs = design_all(&s).map_err(|e| Failure {
                 code: 1,
                 error: e.into(),
@@ -374,12 +445,14 @@ fn dispatch(cli: Cli) -> Result<u8, Failure> {
         }
         Command::Microgrid {
             scenario,
+            set,
             controller,
             out,
             literal,
             no_figures,
         } => microgrid_cmd::microgrid_cmd(&microgrid_cmd::MicrogridArgs {
             scenario,
+            set,
             controller,
             out,
             literal,
@@ -388,11 +461,12 @@ fn dispatch(cli: Cli) -> Result<u8, Failure> {
         .map_err(|(code, error)| Failure { code, error }),
         Command::Compare {
             scenario,
+            set,
             t_end,
             out,
             no_figures,
         } => {
-            let s = load(scenario.as_deref())?;
+            let s = load(scenario.as_deref(), &set)?;
             let designs = design_all(&s).map_err(|e| Failure {
                 code: 1,
                 error: e.into(),
@@ -402,6 +476,9 @@ fn dispatch(cli: Cli) -> Result<u8, Failure> {
             cfg.progress = std::io::stderr().is_terminal();
             cfg.stop = Some(stop_flag());
             let c = compare(&s, &designs, &cfg, Some(&out), !no_figures).map_err(invalid)?;
+            for sub in ["standard", "proposed"] {
+                record_overrides(&out.join(sub), &set)?;
+            }
             print_summary(&c.standard);
             print_summary(&c.proposed);
             outln!("files written to {}", out.display());
@@ -445,11 +522,12 @@ fn dispatch(cli: Cli) -> Result<u8, Failure> {
         }
         Command::Sweep {
             scenario,
+            set,
             seeds,
             shard,
             out,
         } => {
-            let s = load(scenario.as_deref())?;
+            let s = load(scenario.as_deref(), &set)?;
             let args = perf_cmd::SweepArgs {
                 seeds: perf_cmd::parse_seeds(&seeds).map_err(invalid)?,
                 shard: perf_cmd::parse_shard(&shard).map_err(invalid)?,

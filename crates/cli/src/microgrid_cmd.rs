@@ -39,6 +39,8 @@ pub enum ControllerArg {
 pub struct MicrogridArgs {
     /// Scenario file (default: the embedded case study).
     pub scenario: Option<PathBuf>,
+    /// `--set KEY=VALUE` overrides.
+    pub set: Vec<paboc_sim::scenario::overrides::Override>,
     /// Controller(s).
     pub controller: ControllerArg,
     /// Output directory.
@@ -51,9 +53,15 @@ pub struct MicrogridArgs {
 
 /// Runs the command; `Err((code, error))` on failure.
 pub fn microgrid_cmd(args: &MicrogridArgs) -> Result<u8, (u8, anyhow::Error)> {
+    use paboc_sim::scenario::overrides::{from_file_with, parse_with};
     let mut scn = match &args.scenario {
-        Some(p) => MicrogridScenario::from_file(p),
-        None => MicrogridScenario::from_toml_str(MICROGRID_TOML, MICROGRID_NAME),
+        Some(p) => from_file_with(p, &args.set, MicrogridScenario::from_toml_str),
+        None => parse_with(
+            MICROGRID_TOML,
+            MICROGRID_NAME,
+            &args.set,
+            MicrogridScenario::from_toml_str,
+        ),
     }
     .map_err(|e| (2, e.into()))?;
     if args.literal {
@@ -81,6 +89,7 @@ pub fn microgrid_cmd(args: &MicrogridArgs) -> Result<u8, (u8, anyhow::Error)> {
             write_figures(&dir, &[(ctl.as_str(), &r)], scn.attack_onset())
                 .map_err(|e| (2, e.into()))?;
         }
+        crate::record_overrides(&dir, &args.set).map_err(|f| (f.code, f.error))?;
         print_summary(&r, &dir);
         results.push((ctl, r));
     }

@@ -185,3 +185,105 @@ fn bench_prints_the_scaling_table() {
         .expect("runs");
     assert_eq!(bad.status.code(), Some(2));
 }
+
+fn summary(dir: &std::path::Path) -> serde_json::Value {
+    let text = std::fs::read_to_string(dir.join("summary.json")).expect("summary.json");
+    serde_json::from_str(&text).expect("json")
+}
+
+#[test]
+fn run_with_set_overrides_changes_the_result_and_records_them() {
+    let base = tmp("set-base");
+    let over = tmp("set-over");
+    let out = paboc()
+        .args(["run", "--no-figures", "--t-end", "1", "--out"])
+        .arg(&base)
+        .output()
+        .expect("runs");
+    assert_eq!(out.status.code(), Some(0));
+    let out = paboc()
+        .args(["run", "--no-figures", "--t-end", "1"])
+        .args([
+            "--set",
+            "gains.q=2",
+            "--set",
+            "attack[0].kappa=0.1",
+            "--out",
+        ])
+        .arg(&over)
+        .output()
+        .expect("runs");
+    assert_eq!(
+        out.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let (a, b) = (summary(&base), summary(&over));
+    assert_eq!(
+        b["overrides"],
+        serde_json::json!(["gains.q=2", "attack[0].kappa=0.1"])
+    );
+    assert_eq!(a["overrides"], serde_json::json!([]));
+    // A doubled coupling gain changes the observers, hence every distance.
+    assert_ne!(a["final_dist"], b["final_dist"]);
+}
+
+#[test]
+fn bad_set_key_or_type_exits_2_naming_the_key() {
+    let cases = [
+        ("gains.q=big", "gains.q", ":99:"),
+        ("gains.nope=1", "gains.nope", "--set gains.nope=1"),
+        ("attack[99].kappa=1", "attack[99].kappa", "out of range"),
+        (
+            "leader[0].x0=[[1]]",
+            "leader[0].x0",
+            "expected an array of numbers",
+        ),
+    ];
+    for (spec, key, more) in cases {
+        let out = paboc()
+            .args(["run", "--no-figures", "--set", spec, "--out"])
+            .arg(tmp("set-bad"))
+            .output()
+            .expect("runs");
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{spec}: {err}");
+        assert!(err.contains(key) && err.contains(more), "{spec}: {err}");
+    }
+    // Malformed KEY=VALUE is a usage error (clap's exit code 2).
+    let out = paboc()
+        .args(["check", "--set", "gains.q"])
+        .output()
+        .expect("runs");
+    assert_eq!(out.status.code(), Some(2));
+    // The microgrid kind takes overrides too.
+    let out = paboc()
+        .args([
+            "microgrid",
+            "--no-figures",
+            "--set",
+            "secondary.nope=1",
+            "--out",
+        ])
+        .arg(tmp("set-mg"))
+        .output()
+        .expect("runs");
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains("secondary.nope") || err.contains("secondary"),
+        "{err}"
+    );
+}
+
+#[test]
+fn check_with_a_sign_flip_override_fails_with_exit_1() {
+    let out = paboc()
+        .args(["check", "--set", "graph.edges[0].weight=-1"])
+        .output()
+        .expect("runs");
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert_eq!(out.status.code(), Some(1), "{text}");
+    assert!(text.contains("not balanced"), "{text}");
+}
