@@ -123,6 +123,9 @@ enum Command {
         /// Also write the Markdown report here (e.g. docs/privacy.md).
         #[arg(long)]
         doc: Option<PathBuf>,
+        /// Comma-separated mask kinds (default: all).
+        #[arg(long)]
+        kinds: Option<String>,
     },
     /// Attack envelope: the proposed protocol against attack classes inside
     /// and outside Assumption 6 (docs/attack-envelope.md).
@@ -393,7 +396,12 @@ fn dispatch(cli: Cli) -> Result<u8, Failure> {
             .map_err(invalid)?;
             Ok(0)
         }
-        Command::PrivacyStudy { scenario, out, doc } => {
+        Command::PrivacyStudy {
+            scenario,
+            out,
+            doc,
+            kinds,
+        } => {
             let s = load(scenario.as_deref())?;
             let designs = design_all(&s).map_err(|e| Failure {
                 code: 1,
@@ -405,6 +413,7 @@ fn dispatch(cli: Cli) -> Result<u8, Failure> {
                 &designs,
                 &out,
                 doc.as_deref(),
+                kinds.as_deref(),
             )
             .map_err(invalid)?;
             Ok(0)

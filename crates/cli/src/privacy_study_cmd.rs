@@ -75,8 +75,19 @@ pub fn privacy_study_cmd(
     designs: &[FollowerDesign],
     out: &Path,
     doc: Option<&Path>,
+    kinds: Option<&str>,
 ) -> anyhow::Result<()> {
-    let cfg = StudyConfig::default();
+    let mut cfg = StudyConfig::default();
+    if let Some(k) = kinds {
+        let list: Vec<String> = k.split(',').map(|x| x.trim().to_owned()).collect();
+        if let Some(bad) = list.iter().find(|x| !STUDY_KINDS.contains(&x.as_str())) {
+            anyhow::bail!(
+                "--kinds: unknown mask kind {bad:?} (one of {})",
+                STUDY_KINDS.join(", ")
+            );
+        }
+        cfg.kinds = list;
+    }
     println!(
         "privacy study on scenario {} (every mask kind × naive / model-fitting eavesdropper):",
         s.name
