@@ -156,6 +156,9 @@ enum Command {
         /// Also write the Markdown report here (e.g. docs/privacy.md).
         #[arg(long)]
         doc: Option<PathBuf>,
+        /// Comma-separated mask kinds (default: all).
+        #[arg(long)]
+        kinds: Option<String>,
     },
     /// Attack envelope: the proposed protocol against attack classes inside
     /// and outside Assumption 6 (docs/attack-envelope.md).
@@ -500,7 +503,12 @@ fn dispatch(cli: Cli) -> Result<u8, Failure> {
             };
             finish_study(r, &out, "eavesdrop", &sig)
         }
-        Command::PrivacyStudy { scenario, out, doc } => {
+        Command::PrivacyStudy {
+            scenario,
+            out,
+            doc,
+            kinds,
+        } => {
             let s = load(scenario.as_deref(), &[])?;
             let designs = design_all(&s).map_err(|e| Failure {
                 code: 1,
@@ -514,6 +522,7 @@ fn dispatch(cli: Cli) -> Result<u8, Failure> {
                 &designs,
                 &out,
                 doc.as_deref(),
+                kinds.as_deref(),
             );
             finish_study(r, &out, "privacy-study", &sig)
         }
