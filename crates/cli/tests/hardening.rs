@@ -124,7 +124,16 @@ fn singular_u_fails_design_and_run_naming_u() {
         let o = paboc().arg(cmd).arg(&f).output().expect("runs");
         let t = text(&o);
         assert_eq!(o.status.code(), Some(1), "{cmd}: {t}");
-        assert!(t.contains("design of follower 1"), "{cmd}: {t}");
+        if cmd == "design" {
+            assert!(t.contains("design of follower 1"), "{cmd}: {t}");
+        } else {
+            // run checks first: the design item names the follower and U's location.
+            assert!(
+                t.contains("[FAIL] Design") && t.contains("[follower 1]"),
+                "{cmd}: {t}"
+            );
+            assert!(t.contains("follower_type.type_a.U"), "{cmd}: {t}");
+        }
         assert!(
             t.contains("matrix U is not positive definite"),
             "{cmd}: {t}"

@@ -136,7 +136,7 @@ pub(crate) fn check_weight_u(u: &DMatrix<f64>) -> Result<(), RegulatorError> {
         });
     }
     let condition = max / min;
-    if !(condition <= MAX_WEIGHT_CONDITION) {
+    if condition.is_nan() || condition > MAX_WEIGHT_CONDITION {
         return Err(RegulatorError::IllConditioned {
             name: "U",
             condition,
@@ -517,7 +517,7 @@ pub fn solve_care(
     let acl = a - w.tr_mul(&(&w * &p));
     let ev = eigenvalues_desc(&acl);
     let worst = ev.first().copied().unwrap_or_default();
-    if !(worst.re < thresh(&ev)) {
+    if worst.re.is_nan() || worst.re >= thresh(&ev) {
         return Err(blame(RegulatorError::NotStabilizing {
             what: "A - BU^-1B^T P",
             re: worst.re,

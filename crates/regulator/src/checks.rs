@@ -506,7 +506,7 @@ fn locate_zero(
         }
         let delta = Complex::new(sigma, 0.0) / uev;
         s += delta;
-        if !(s.re.is_finite() && s.im.is_finite()) || (s - lambda).norm() > 1e3 * scale {
+        if !s.re.is_finite() || !s.im.is_finite() || (s - lambda).norm() > 1e3 * scale {
             return None;
         }
         if delta.norm() <= 1e-15 * scale.max(s.norm()) || sigma == 0.0 {

@@ -138,7 +138,7 @@ pub fn design_follower(
     let h = &reg.gamma - &k * &reg.pi;
     let ev = eigenvalues_desc(&(a + b * &k));
     let worst = ev.first().copied().unwrap_or_default();
-    if !(worst.re < -STABILITY_RTOL * spectral_radius(&ev)) {
+    if worst.re.is_nan() || worst.re >= -STABILITY_RTOL * spectral_radius(&ev) {
         return Err(RegulatorError::NotStabilizing {
             what: "A + BK",
             re: worst.re,

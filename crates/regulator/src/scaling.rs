@@ -16,7 +16,7 @@ use nalgebra::{Complex, DMatrix};
 
 /// Nearest power of two to `x > 0` (clamped to 2^±200).
 pub(crate) fn pow2_near(x: f64) -> f64 {
-    if !(x.is_finite() && x > 0.0) {
+    if !x.is_finite() || x <= 0.0 {
         return 1.0;
     }
     2f64.powi(x.log2().round().clamp(-200.0, 200.0) as i32)
