@@ -1,16 +1,23 @@
 #!/usr/bin/env python3
 """Independent reader of a `paboc run` output directory.
 
-Reads metrics.csv and trajectory.csv with the standard csv module and
-run.mcap with the `mcap` package (tests/python/requirements.txt), and checks
-that they agree: same channels, same number of rows, same times and values,
-times strictly increasing, and t_reached of summary.json equal to the last
-row's time. Prints one line per file; exits 1 on any mismatch, 3 if the
-`mcap` package is missing (so a caller can tell "cannot check" from "wrong").
+Reads metrics.csv, trajectory.csv and (microgrid runs) secondary.csv with
+the standard csv module and run.mcap with the `mcap` package
+(tests/python/requirements.txt; its zstd-compressed chunks need the
+`zstandard` package), and checks that they agree: same channels, same number
+of rows, same times and values, times strictly increasing, and t_reached of
+summary.json equal to the last row's time. It also checks what makes the
+files self-describing: the MCAP chunks are compressed, the `paboc.run`
+metadata record equals summary.json's `meta` block, the `scenario.toml`
+attachment and the scenario.toml file both hash to meta.scenario_sha256
+(hashlib), every schema field has a unit equal to summary.json's
+`units.columns`. Prints one line per file; exits 1 on any mismatch, 3 if a
+package is missing (so a caller can tell "cannot check" from "wrong").
 
 Usage: python3 tests/python/read_outputs.py OUT_DIR
 """
 import csv
+import hashlib
 import json
 import math
 import os
@@ -48,13 +55,14 @@ def main():
     out = sys.argv[1]
     try:
         from mcap.reader import make_reader
-    except ImportError:
-        print("read_outputs: SKIP: python package `mcap` not installed")
+        import zstandard  # noqa: F401  (the reader decompresses zstd chunks with it)
+    except ImportError as e:
+        print(f"read_outputs: SKIP: python package missing: {e}")
         sys.exit(3)
     with open(os.path.join(out, "summary.json")) as f:
         summary = json.load(f)
     csvs = {}
-    for name in ("metrics", "trajectory"):
+    for name in ("metrics", "trajectory", "secondary"):
         path = os.path.join(out, f"{name}.csv")
         if os.path.exists(path):
             csvs[name] = read_csv(path)
@@ -62,14 +70,47 @@ def main():
     if "metrics" not in csvs:
         fail("metrics.csv missing")
     msgs = {}
+    meta = summary.get("meta")
+    if meta is None:
+        fail("summary.json has no meta block")
+    units = summary.get("units", {}).get("columns", {})
     with open(os.path.join(out, "run.mcap"), "rb") as f:
         reader = make_reader(f)
+        info = reader.get_summary()
+        comps = {c.compression for c in info.chunk_indexes}
+        if not comps or "" in comps:
+            fail(f"run.mcap: uncompressed chunks ({comps})")
         for schema, channel, message in reader.iter_messages():
             if channel.message_encoding != "json":
                 fail(f"channel {channel.topic}: encoding {channel.message_encoding}")
             msgs.setdefault(channel.topic.lstrip("/"), []).append(
                 (message.log_time, json.loads(message.data))
             )
+        for sch in info.schemas.values():
+            props = json.loads(sch.data)["properties"]
+            name = sch.name.removeprefix("paboc.")
+            for col, field in props.items():
+                want = units.get(name, {}).get(col)
+                if field.get("unit") != want:
+                    fail(f"schema {sch.name}: {col} unit {field.get('unit')!r}, summary {want!r}")
+        records = [m for m in reader.iter_metadata() if m.name == "paboc.run"]
+        if len(records) != 1:
+            fail(f"run.mcap: {len(records)} paboc.run metadata records")
+        rec = records[0].metadata
+        for key in ("paboc_version", "scenario_path", "scenario_sha256"):
+            if rec.get(key) != meta[key]:
+                fail(f"metadata {key}: {rec.get(key)!r} vs summary {meta[key]!r}")
+        if json.loads(rec["command_line"]) != meta["command_line"]:
+            fail("metadata command_line differs from summary.json")
+        atts = [a for a in reader.iter_attachments() if a.name == "scenario.toml"]
+        if len(atts) != 1:
+            fail(f"run.mcap: {len(atts)} scenario.toml attachments")
+        if hashlib.sha256(atts[0].data).hexdigest() != meta["scenario_sha256"]:
+            fail("scenario.toml attachment does not hash to meta.scenario_sha256")
+    with open(os.path.join(out, "scenario.toml"), "rb") as f:
+        if hashlib.sha256(f.read()).hexdigest() != meta["scenario_sha256"]:
+            fail("scenario.toml does not hash to meta.scenario_sha256")
+    print(f"run.mcap: chunks {sorted(comps)}, metadata paboc.run, scenario attachment ok")
     print("run.mcap: " + ", ".join(f"/{k}: {len(v)} messages" for k, v in sorted(msgs.items())))
     for name, (header, data) in csvs.items():
         m = msgs.get(name)

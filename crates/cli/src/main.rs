@@ -2,7 +2,6 @@
 //!
 //! Exit codes: 0 success, 1 a check failed, 2 invalid input or I/O.
 
-use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use std::sync::Arc;
@@ -19,6 +18,7 @@ use paboc_sim::scenario::{PAPER_NAME, Protocol, Scenario};
 mod microgrid_cmd;
 mod perf_cmd;
 mod privacy_cmd;
+mod report_cmd;
 
 /// `println!` that never panics: when stdout is closed (e.g. `paboc check | head`)
 /// the process exits with code 2 (I/O) instead of panicking; files are written
@@ -42,6 +42,9 @@ macro_rules! outln {
 struct Cli {
     #[command(subcommand)]
     command: Command,
+    /// Show progress on stderr even when it is not a terminal (as plain lines).
+    #[arg(long, global = true)]
+    progress: bool,
 }
 
 #[derive(Debug, Clone, Copy, ValueEnum)]
@@ -213,6 +216,16 @@ enum Command {
         #[arg(long, default_value = "out/sweep")]
         out: PathBuf,
     },
+    /// One self-contained HTML page for a run, compare or microgrid output
+    /// directory: summary table, provenance, figures (inline SVG), check
+    /// report and scenario.
+    Report {
+        /// The output directory of `paboc run`, `compare` or `microgrid`.
+        dir: PathBuf,
+        /// The HTML file (default: DIR/report.html).
+        #[arg(long)]
+        out: Option<PathBuf>,
+    },
     /// Merge sweep shard files into one CSV ordered by seed.
     SweepMerge {
         /// Shard files.
@@ -239,6 +252,7 @@ fn invalid(e: impl Into<anyhow::Error>) -> Failure {
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
+    paboc_sim::record::set_progress_forced(cli.progress);
     match dispatch(cli) {
         Ok(code) => ExitCode::from(code),
         Err(f) => {
@@ -342,7 +356,7 @@ fn dispatch(cli: Cli) -> Result<u8, Failure> {
             let mut cfg = RunConfig::new(protocol.map_or(s.simulation.protocol, Protocol::from));
             cfg.t_end = t_end;
             cfg.out_dir = Some(out.clone());
-            cfg.progress = std::io::stderr().is_terminal();
+            cfg.progress = true;
             cfg.stop = Some(stop_flag());
             let r = run(&s, &designs, &cfg).map_err(invalid)?;
             if !no_figures {
@@ -399,7 +413,7 @@ fn dispatch(cli: Cli) -> Result<u8, Failure> {
             })?;
             let mut cfg = RunConfig::new(Protocol::Proposed);
             cfg.t_end = t_end;
-            cfg.progress = std::io::stderr().is_terminal();
+            cfg.progress = true;
             cfg.stop = Some(stop_flag());
             let c = compare(&s, &designs, &cfg, Some(&out), !no_figures).map_err(invalid)?;
             print_summary(&c.standard);
@@ -441,6 +455,11 @@ fn dispatch(cli: Cli) -> Result<u8, Failure> {
             out,
         } => {
             perf_cmd::generate(followers, seed, out.as_deref()).map_err(invalid)?;
+            Ok(0)
+        }
+        Command::Report { dir, out } => {
+            let path = report_cmd::report_cmd(&dir, out.as_deref()).map_err(invalid)?;
+            outln!("report written to {}", path.display());
             Ok(0)
         }
         Command::Sweep {

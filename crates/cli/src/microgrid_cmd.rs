@@ -74,6 +74,7 @@ pub fn microgrid_cmd(args: &MicrogridArgs) -> Result<u8, (u8, anyhow::Error)> {
         };
         let mut cfg = MgRunConfig::new(ctl);
         cfg.out_dir = Some(dir.clone());
+        cfg.progress = true;
         let r = run_microgrid(&scn, &cfg)
             .with_context(|| format!("{} run", ctl.as_str()))
             .map_err(|e| (2, e))?;
@@ -113,17 +114,17 @@ fn print_summary(r: &MgResult, dir: &Path) {
         s.integrator.stats.accepted
     );
     outln!(
-        "  over [{}, {}] s: max |mean V − V_ref| = {:.4} V, max |V_i − V_ref| = {:.4} V, max sharing error = {:.2} %",
+        "  over [{}, {}] s: max |mean V − V_ref| = {:.4} V, max |V_i − V_ref| = {:.4} V, max sharing error = {:.4} (fraction)",
         w.t0,
         w.t1,
         w.max_abs_average_error,
         w.max_abs_deviation,
-        100.0 * w.max_sharing_error
+        w.max_sharing_error
     );
     outln!(
-        "  sharing error at t = {:.3} s: {:.2} %; files in {}",
+        "  sharing error at t = {:.3} s: {:.4} (fraction of the mean R_vir·I); files in {}",
         s.t_reached,
-        100.0 * s.final_sharing_error,
+        s.final_sharing_error,
         dir.display()
     );
 }

@@ -330,7 +330,6 @@ pub fn sweep_scenario(
 /// # Errors
 /// Design or set-up failures, I/O.
 pub fn sweep(base: &paboc_sim::scenario::Scenario, args: &SweepArgs) -> Result<PathBuf> {
-    use paboc_sim::run::{RunConfig, run};
     use rayon::prelude::*;
     let designs = paboc_sim::design::design_all(base)?;
     let (k, n) = args.shard;
@@ -339,37 +338,26 @@ pub fn sweep(base: &paboc_sim::scenario::Scenario, args: &SweepArgs) -> Result<P
         .clone()
         .filter(|s| (s - args.seeds.start) % n == k - 1)
         .collect();
+    let progress = std::sync::Mutex::new(paboc_sim::record::Progress::count(
+        "sweep",
+        "run",
+        seeds.len(),
+    ));
+    let finished = std::sync::atomic::AtomicUsize::new(0);
     let rows: Vec<Result<String>> = seeds
         .par_iter()
         .map(|&seed| {
-            let s = sweep_scenario(base, seed);
-            let mut cfg = RunConfig::new(paboc_sim::scenario::Protocol::Proposed);
-            cfg.trajectory = false;
-            let r = run(&s, &designs, &cfg)?;
-            let f = |v: Option<f64>| v.map_or_else(String::new, |x| format!("{x:e}"));
-            let end = r
-                .summary
-                .final_dist
-                .iter()
-                .copied()
-                .fold(None, |a: Option<f64>, b| Some(a.map_or(b, |a| a.max(b))));
-            let st = &r.summary.integrator.stats;
-            Ok(format!(
-                "{seed},{},{},{},{},{:.6},{},{},{}",
-                match &r.summary.status {
-                    paboc_sim::run::RunStatus::Completed => "completed",
-                    _ => "stopped",
-                },
-                r.summary.t_reached,
-                st.steps,
-                st.rhs_evals,
-                r.summary.wall_time_s,
-                f(r.max_dist(5.0, 8.0)),
-                f(r.max_dist(10.0, 20.0)),
-                f(end)
-            ))
+            let row = sweep_row(base, &designs, seed);
+            let k = finished.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1;
+            if let Ok(mut p) = progress.lock() {
+                p.update(k as f64);
+            }
+            row
         })
         .collect();
+    if let Ok(mut p) = progress.lock() {
+        p.finish();
+    }
     std::fs::create_dir_all(&args.out)
         .with_context(|| format!("creating {}", args.out.display()))?;
     let path = args.out.join(format!(
@@ -384,6 +372,41 @@ pub fn sweep(base: &paboc_sim::scenario::Scenario, args: &SweepArgs) -> Result<P
     }
     std::fs::write(&path, text).with_context(|| format!("writing {}", path.display()))?;
     Ok(path)
+}
+
+/// One sweep row: the proposed protocol on the scenario of `seed`.
+fn sweep_row(
+    base: &paboc_sim::scenario::Scenario,
+    designs: &[paboc_regulator::FollowerDesign],
+    seed: u64,
+) -> Result<String> {
+    use paboc_sim::run::{RunConfig, run};
+    let s = sweep_scenario(base, seed);
+    let mut cfg = RunConfig::new(paboc_sim::scenario::Protocol::Proposed);
+    cfg.trajectory = false;
+    let r = run(&s, designs, &cfg)?;
+    let f = |v: Option<f64>| v.map_or_else(String::new, |x| format!("{x:e}"));
+    let end = r
+        .summary
+        .final_dist
+        .iter()
+        .copied()
+        .fold(None, |a: Option<f64>, b| Some(a.map_or(b, |a| a.max(b))));
+    let st = &r.summary.integrator.stats;
+    Ok(format!(
+        "{seed},{},{},{},{},{:.6},{},{},{}",
+        match &r.summary.status {
+            paboc_sim::run::RunStatus::Completed => "completed",
+            _ => "stopped",
+        },
+        r.summary.t_reached,
+        st.steps,
+        st.rhs_evals,
+        r.summary.wall_time_s,
+        f(r.max_dist(5.0, 8.0)),
+        f(r.max_dist(10.0, 20.0)),
+        f(end)
+    ))
 }
 
 /// Merges sweep shard files into one, rows ordered by seed, duplicates (the

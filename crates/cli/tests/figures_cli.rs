@@ -187,6 +187,31 @@ fn compare_writes_the_case_study_figures() {
         &["ζ₂,1 true", "ζ₂,2 masked (sent)"],
     );
     assert!(!d.join("standard/mask_leader.png").exists());
+    // Attacks and compensation: one panel per attacked follower (all six).
+    let legend = [
+        "γᵃ: attack on the actuator",
+        "γ̂: compensator's estimate",
+        "γᴼᴸ: attack on the observer layer",
+        "component 1",
+        "component 2",
+    ];
+    figure(
+        &dir.join("attack_compensation"),
+        &[
+            &FOLLOWERS[..],
+            &legend[..],
+            &["Attacks and the compensator's estimate*", "attack onset"],
+        ]
+        .concat(),
+    );
+    figure(
+        &d.join("standard").join("attack_compensation"),
+        &[
+            &FOLLOWERS[..],
+            &["Attacks per attacked follower (standard protocol*"],
+        ]
+        .concat(),
+    );
     let _ = std::fs::remove_dir_all(&d);
 }
 
@@ -232,6 +257,16 @@ fn microgrid_writes_the_four_panels_and_per_controller_figures() {
         figure(&d.join(c).join("microgrid_currents"), &["DG 2"]);
     }
     assert!(!d.join("microgrid_voltages.png").exists());
+    figure(
+        &d.join("microgrid_attack_compensation"),
+        &[
+            "DG 1",
+            "DG 4",
+            "γᵃ: attack on the actuator",
+            "γ̂: compensator's estimate",
+            "DC microgrid: the attacks on each DG and the compensator's estimate γ̂*",
+        ],
+    );
     let _ = std::fs::remove_dir_all(&d);
 }
 

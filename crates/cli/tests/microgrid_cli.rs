@@ -25,7 +25,7 @@ fn microgrid_proposed_writes_outputs_and_rejects_bad_input() {
         String::from_utf8_lossy(&out.stderr)
     );
     assert!(text.contains("proposed (attacked): completed"), "{text}");
-    let csv = std::fs::read_to_string(dir.join("microgrid.csv")).expect("microgrid.csv");
+    let csv = std::fs::read_to_string(dir.join("trajectory.csv")).expect("trajectory.csv");
     assert!(csv.starts_with("t,v_1,v_2,v_3,v_4,i_1,i_2,i_3,i_4,vbar_1,vbar_2,vbar_3,vbar_4\n"));
     assert!(dir.join("summary.json").is_file() && dir.join("run.mcap").is_file());
     let sec = std::fs::read_to_string(dir.join("secondary.csv")).expect("secondary.csv");

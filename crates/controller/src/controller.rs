@@ -136,6 +136,26 @@ pub trait FollowerController {
         u_out: &mut [f64],
     ) -> Result<f64, ControllerError>;
 
+    /// The attack compensation γ̂ᵢ this controller subtracts from its
+    /// nominal input at (t, xᵢ, ζᵢ, ρ̂ᵢ), into `gamma_hat_out` (length mᵢ);
+    /// for recording. The default (a controller without compensator, e.g.
+    /// [`StandardController`]) writes zeros.
+    ///
+    /// # Errors
+    /// Those of [`FollowerController::control`].
+    fn compensation_estimate(
+        &self,
+        t: f64,
+        x: &[f64],
+        zeta: &[f64],
+        rho_hat: f64,
+        gamma_hat_out: &mut [f64],
+    ) -> Result<(), ControllerError> {
+        let _ = (t, x, zeta, rho_hat);
+        gamma_hat_out.fill(0.0);
+        Ok(())
+    }
+
     /// One sampled-data step for a discrete-time loop: computes the input
     /// uᵢ(t_k) to be held by the actuator over [t_k, t_k + dt] (zero-order
     /// hold) and advances ρ̂ᵢ by forward Euler, ρ̂ᵢ ← ρ̂ᵢ + dt·ρ̂̇ᵢ(t_k). Since
@@ -532,6 +552,17 @@ impl ResilientController {
 }
 
 impl FollowerController for ResilientController {
+    fn compensation_estimate(
+        &self,
+        t: f64,
+        x: &[f64],
+        zeta: &[f64],
+        rho_hat: f64,
+        gamma_hat_out: &mut [f64],
+    ) -> Result<(), ControllerError> {
+        self.compensation(t, x, zeta, rho_hat, gamma_hat_out)
+            .map(drop)
+    }
     fn state_dim(&self) -> usize {
         self.b.nrows()
     }
@@ -610,10 +641,18 @@ mod tests {
         let rate2 = ctl.control(1.0, &x, &z, rho, &mut u).unwrap();
         assert!((u[0] - (-4.5 - gamma_hat)).abs() < 1e-12);
         assert_eq!(rate, rate2);
-        // Standard law: u = Kx + Hζ.
+        // The recorded estimate is the γ̂ subtracted above.
+        let mut est = [f64::NAN];
+        ctl.compensation_estimate(1.0, &x, &z, rho, &mut est)
+            .unwrap();
+        assert!((est[0] - gamma_hat).abs() < 1e-12);
+        // Standard law: u = Kx + Hζ, and no compensation.
         let std = StandardController::new(m(1, 2, &[-1.0, -2.0]), m(1, 1, &[0.5])).unwrap();
         assert_eq!(std.control(1.0, &x, &z, 7.0, &mut u).unwrap(), 0.0);
         assert_eq!(u, [-4.5]);
+        std.compensation_estimate(1.0, &x, &z, 7.0, &mut est)
+            .unwrap();
+        assert_eq!(est, [0.0]);
     }
 
     #[test]

@@ -1,5 +1,5 @@
 //! Prints the numbers behind docs/lemmas.md: the printed Lemmas 2 and 4 on the
-//! paper's graph (../shared/scenarios/paper.md), and the corrected statements.
+//! paper's graph (scenarios/paper.toml), and the corrected statements.
 //!
 //! Run with `cargo run -p paboc-graph --example paper_lemmas`.
 

@@ -1,5 +1,5 @@
 //! The printed Lemmas 2 and 4 fail on the paper's own graph
-//! (../shared/scenarios/paper.md); the corrected statements hold. Kept so the
+//! (scenarios/paper.toml); the corrected statements hold. Kept so the
 //! corrections in docs/lemmas.md stay justified.
 
 use nalgebra::DMatrix;

@@ -1,4 +1,4 @@
-//! The paper's design table (shared/scenarios/paper.md, "Design").
+//! The paper's design table (as printed, to two decimals).
 
 use nalgebra::DMatrix;
 

@@ -19,8 +19,6 @@
 //! References: the paper (Wang, Rajabinezhad, Zhang, Zuo), Definition 5,
 //! Assumption 6, Theorems 1–2.
 
-use std::sync::Arc;
-use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
 
 use paboc_regulator::FollowerDesign;
@@ -61,12 +59,15 @@ pub struct EnvelopeConfig {
     /// Integrators every case is run with: `None` the scenario's, `Some(h)`
     /// fixed-step RK4 with step h. The literal compensator (β_min = 0)
     /// chatters once εᵢ → 0, which makes adaptive methods crawl (they hit
-    /// the wall budget); the explicit fixed step does not crawl but can go
+    /// the step budget); the explicit fixed step does not crawl but can go
     /// unstable when exp(ϑᵢ) makes the loop stiff. Both are reported.
     pub integrators: Vec<Option<f64>>,
-    /// Wall-time budget per case (s); a slower run is stopped and reported
-    /// as interrupted.
-    pub wall_budget_s: f64,
+    /// Step budget (accepted + rejected steps) of an adaptive run; a run
+    /// that uses it up stops with [`RunStatus::MaxSteps`] ("step budget").
+    /// A fixed-step RK4 run gets the steps its horizon needs (twice
+    /// t_end/h). Counted in steps, not wall time, so the verdicts are the
+    /// same on every machine.
+    pub step_budget: u64,
     /// The cases.
     pub cases: Vec<AttackCase>,
 }
@@ -174,11 +175,15 @@ impl EnvelopeConfig {
             window_start: 12.0,
             threshold: 1.0,
             integrators: vec![None, Some(1e-3)],
-            wall_budget_s: 4.0,
+            step_budget: ENVELOPE_STEP_BUDGET,
             cases,
         }
     }
 }
+
+/// The default [`EnvelopeConfig::step_budget`]: 200 000 steps, about 45
+/// times the 4 422 steps of the proposed protocol's attacked case study.
+pub const ENVELOPE_STEP_BUDGET: u64 = 200_000;
 
 /// One run of one case with one integrator.
 #[derive(Debug, Clone, PartialEq, Serialize)]
@@ -250,14 +255,13 @@ pub fn attacked_scenario(base: &Scenario, case: &AttackCase) -> Scenario {
     s
 }
 
-fn with_integrator(mut s: Scenario, rk4_step: Option<f64>) -> Scenario {
+fn with_integrator(mut s: Scenario, rk4_step: Option<f64>, step_budget: u64) -> Scenario {
     if let Some(h) = rk4_step {
         s.integrator.method = IntegratorMethod::Rk4;
         s.integrator.step = Some(h);
-        s.integrator.max_steps = s
-            .integrator
-            .max_steps
-            .max((s.simulation.t_end / h) as u64 * 2);
+        s.integrator.max_steps = ((s.simulation.t_end - s.simulation.t_start) / h) as u64 * 2;
+    } else {
+        s.integrator.max_steps = step_budget;
     }
     s
 }
@@ -343,8 +347,8 @@ pub fn envelope(
     Ok(rows)
 }
 
-/// Runs one case. A run taking longer than `cfg.wall_budget_s` of wall time
-/// is stopped through the run's stop flag and reported as interrupted.
+/// Runs one case. An adaptive run that uses up `cfg.step_budget` steps is
+/// stopped and reported as [`RunStatus::MaxSteps`].
 ///
 /// # Errors
 /// Errors of the run's set-up.
@@ -358,7 +362,7 @@ pub fn envelope_case(
     let t_end = attacked.simulation.t_end;
     let mut runs = Vec::new();
     for &choice in &cfg.integrators {
-        let s = with_integrator(attacked.clone(), choice);
+        let s = with_integrator(attacked.clone(), choice, cfg.step_budget);
         runs.push(one_run(&s, designs, cfg, choice)?);
     }
     let completed: Vec<&CaseRun> = runs
@@ -398,27 +402,8 @@ fn one_run(
 ) -> Result<CaseRun, SimError> {
     let mut rc = RunConfig::new(Protocol::Proposed);
     rc.trajectory = false;
-    let stop = Arc::new(AtomicBool::new(false));
-    rc.stop = Some(Arc::clone(&stop));
-    let done = Arc::new(AtomicBool::new(false));
     let start = Instant::now();
-    let watchdog = {
-        let (stop, done) = (Arc::clone(&stop), Arc::clone(&done));
-        let budget = cfg.wall_budget_s;
-        std::thread::spawn(move || {
-            while !done.load(Ordering::Relaxed) {
-                if start.elapsed().as_secs_f64() > budget {
-                    stop.store(true, Ordering::Relaxed);
-                    return;
-                }
-                std::thread::sleep(std::time::Duration::from_millis(10));
-            }
-        })
-    };
-    let r = run(s, designs, &rc);
-    done.store(true, Ordering::Relaxed);
-    let _ = watchdog.join();
-    let r = r?;
+    let r = run(s, designs, &rc)?;
     let t_reached = r.summary.t_reached;
     let t_end = s.simulation.t_end;
     Ok(CaseRun {
@@ -441,7 +426,7 @@ fn one_run(
 fn short_status(st: &RunStatus) -> String {
     match st {
         RunStatus::Completed => "completed".to_owned(),
-        RunStatus::Interrupted => "wall budget hit".to_owned(),
+        RunStatus::Interrupted => "interrupted".to_owned(),
         RunStatus::BlowUp { .. } => "blow-up bound".to_owned(),
         RunStatus::NonFinite { message } if message.contains("overflow") => {
             "overflow (stopped)".to_owned()

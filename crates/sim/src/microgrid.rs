@@ -70,7 +70,10 @@ use toml::Spanned;
 
 use crate::SimError;
 use crate::integrate::{Method, OdeSystem, Options, RosenbrockScheme, Solver, Stats};
-use crate::record::{ChannelSpec, CsvMcapRecorder, MemoryRecorder, Recorder, write_json_atomic};
+use crate::record::{
+    ChannelSpec, CsvMcapRecorder, DataKind, McapExtras, MemoryRecorder, Progress, Recorder,
+    RunMeta, atomic_write, units_block, write_json_atomic,
+};
 use crate::run::RunStatus;
 use crate::scenario::{ScenarioError, line_col};
 
@@ -176,6 +179,9 @@ pub struct MicrogridScenario {
     pub name: String,
     /// File (for messages).
     pub file: String,
+    /// The text it was parsed from (recorded with a run, see
+    /// [`crate::record::RunMeta`]).
+    pub source: String,
     /// The electrical network, DGs and primary design.
     pub spec: MicrogridSpec,
     /// The secondary layer.
@@ -401,6 +407,19 @@ impl SecondaryLoop {
         list.iter().map(|a| a.component(t, i)).sum()
     }
 
+    /// The true attacks on DG i at t: (γᵃᵢ(t) on the secondary input,
+    /// γᴼᴸᵢ(t) on the average observer), summed over the scenario's attacks;
+    /// (0, 0) without attacks. Evaluated at t itself (not capped at a
+    /// segment's left limit): at a switching time this is the value after
+    /// the switch.
+    #[must_use]
+    pub fn attack_values(&self, i: usize, t: f64) -> (f64, f64) {
+        (
+            Self::attack(&self.attack_u, t, i),
+            Self::attack(&self.attack_ol, t, i),
+        )
+    }
+
     /// β(t) of the compensator.
     #[must_use]
     pub fn beta(&self, t: f64) -> f64 {
@@ -498,8 +517,11 @@ pub struct MgRunConfig {
     pub t_end: Option<f64>,
     /// Record interval (default: the scenario's).
     pub record_interval: Option<f64>,
-    /// Output directory (`microgrid.csv`, `measures.csv`, `secondary.csv`, `run.mcap`, `summary.json`).
+    /// Output directory (`trajectory.csv`, `metrics.csv`, `secondary.csv`,
+    /// `run.mcap`, `summary.json`, `scenario.toml`).
     pub out_dir: Option<PathBuf>,
+    /// Show a progress line on stderr (see [`crate::run::RunConfig::progress`]).
+    pub progress: bool,
 }
 
 impl MgRunConfig {
@@ -511,6 +533,7 @@ impl MgRunConfig {
             t_end: None,
             record_interval: None,
             out_dir: None,
+            progress: false,
         }
     }
 }
@@ -557,23 +580,55 @@ pub struct MgSummary {
     pub wall_time_s: f64,
     /// Maxima over [measure_from, t_end].
     pub window: MgWindow,
-    /// Sharing error at the last recorded time.
+    /// Sharing error at the last recorded time (a fraction: 0.05 = 5 %).
     pub final_sharing_error: f64,
-    /// Bus voltages at the last recorded time (V).
+    /// Bus voltages at the last recorded time (V); in `summary.json`
+    /// `{"dgs": [1, …], "values": [...]}`.
+    #[serde(serialize_with = "crate::record::serialize_labelled_dgs")]
     pub final_bus_voltages: Vec<f64>,
-    /// Inductor currents at the last recorded time (A).
+    /// Inductor currents at the last recorded time (A), labelled as above.
+    #[serde(serialize_with = "crate::record::serialize_labelled_dgs")]
     pub final_currents: Vec<f64>,
+    /// What produced the run (also the MCAP file's metadata record).
+    pub meta: RunMeta,
+    /// Units of every recorded column and of the summary's quantities.
+    pub units: serde_json::Value,
 }
+
+/// Channel names of a microgrid run (the CSV file stems and MCAP topics,
+/// named like a paper run's: `metrics` for the measures, `trajectory` for
+/// the states).
+pub const MG_TRAJECTORY: &str = "trajectory";
+/// The measures channel (see [`MG_TRAJECTORY`]).
+pub const MG_METRICS: &str = "metrics";
+/// The secondary layer's internals and the attacks (see [`MG_TRAJECTORY`]).
+pub const MG_SECONDARY: &str = "secondary";
+
+/// Units of the quantities of a microgrid `summary.json`.
+const MG_SUMMARY_UNITS: &[(&str, &str)] = &[
+    ("t_end", "s"),
+    ("t_reached", "s"),
+    ("wall_time_s", "s"),
+    ("window.t0", "s"),
+    ("window.t1", "s"),
+    ("window.max_abs_average_error", "V"),
+    ("window.max_abs_deviation", "V"),
+    ("window.max_sharing_error", "1"),
+    ("final_sharing_error", "1"),
+    ("final_bus_voltages.values", "V"),
+    ("final_currents.values", "A"),
+];
 
 /// The result of a microgrid run.
 #[derive(Debug)]
 pub struct MgResult {
     /// The summary.
     pub summary: MgSummary,
-    /// Channels `microgrid` (v_i, i_i, vbar_i), `measures`
+    /// Channels `trajectory` (v_i, i_i, vbar_i), `metrics`
     /// (avg_error, dev_i, sharing_error) and `secondary` (theta_i, rho_hat_i,
     /// w_i, gamma_hat_i: the adaptive gains, the compensator's local error and
-    /// its output; zero for the conventional layer).
+    /// its output, zero for the conventional layer; gamma_a_i, gamma_ol_i: the
+    /// true attacks on the secondary input and the average observer).
     pub memory: MemoryRecorder,
 }
 
@@ -587,7 +642,7 @@ impl MgResult {
     /// Sharing error at the recorded time closest to `t`.
     #[must_use]
     pub fn sharing_error_at(&self, t: f64) -> Option<f64> {
-        let ch = self.memory.channel("measures")?;
+        let ch = self.memory.channel(MG_METRICS)?;
         let k =
             ch.t.iter()
                 .enumerate()
@@ -605,7 +660,7 @@ fn window(mem: &MemoryRecorder, t0: f64, t1: f64) -> MgWindow {
         max_abs_deviation: f64::NAN,
         max_sharing_error: f64::NAN,
     };
-    let Some(ch) = mem.channel("measures") else {
+    let Some(ch) = mem.channel(MG_METRICS) else {
         return w;
     };
     let nan_inf = |v: f64| if v.is_nan() { f64::INFINITY } else { v.abs() };
@@ -665,15 +720,23 @@ pub fn run_microgrid(scn: &MicrogridScenario, cfg: &MgRunConfig) -> Result<MgRes
     let mut mcols = vec!["avg_error".to_owned()];
     mcols.extend((1..=n).map(|i| format!("dev_{i}")));
     mcols.push("sharing_error".to_owned());
-    let mut scols: Vec<String> = Vec::with_capacity(4 * n);
-    for name in ["theta", "rho_hat", "w", "gamma_hat"] {
+    let mut scols: Vec<String> = Vec::with_capacity(6 * n);
+    for name in ["theta", "rho_hat", "w", "gamma_hat", "gamma_a", "gamma_ol"] {
         scols.extend((1..=n).map(|i| format!("{name}_{i}")));
     }
     let channels = [
-        ChannelSpec::new("microgrid", cols),
-        ChannelSpec::new("measures", mcols),
-        ChannelSpec::new("secondary", scols),
+        ChannelSpec::new(MG_TRAJECTORY, cols),
+        ChannelSpec::new(MG_METRICS, mcols),
+        ChannelSpec::new(MG_SECONDARY, scols),
     ];
+    let method = Method::Rosenbrock(scn.integrator.scheme);
+    let meta = RunMeta::new(
+        &scn.file,
+        &scn.source,
+        method.name(),
+        scn.integrator.rtol,
+        scn.integrator.atol,
+    );
     let mut memory = MemoryRecorder::new();
     memory.start(&channels)?;
     let mut disk: Vec<Box<dyn Recorder>> = Vec::new();
@@ -684,7 +747,12 @@ pub fn run_microgrid(scn: &MicrogridScenario, cfg: &MgRunConfig) -> Result<MgRes
         })?;
         // trajectory/metrics CSV and run.mcap from one formatting pass, written on a
         // background thread so the integration does not wait for the disk.
-        disk.push(Box::new(CsvMcapRecorder::new(dir).background(true)));
+        disk.push(Box::new(
+            CsvMcapRecorder::new(dir)
+                .background(true)
+                .mcap_extras(McapExtras::of_run(DataKind::Microgrid, &meta, &scn.source)),
+        ));
+        atomic_write(dir.join("scenario.toml"), scn.source.as_bytes())?;
     }
     for d in &mut disk {
         d.start(&channels)?;
@@ -701,14 +769,15 @@ pub fn run_microgrid(scn: &MicrogridScenario, cfg: &MgRunConfig) -> Result<MgRes
     cuts.sort_by(f64::total_cmp);
     cuts.dedup();
     cuts.push(t_end);
-    let method = Method::Rosenbrock(scn.integrator.scheme);
     let mut y = sys.initial_state()?;
     let bb = sys.block(2).start;
     let r_vir = sys.r_vir.clone();
     let v_ref = scn.spec.v_ref;
     let mut row = vec![0.0; 3 * n];
     let mut mrow = vec![0.0; n + 2];
-    let mut srow = vec![0.0; 4 * n];
+    let mut srow = vec![0.0; 6 * n];
+    // The true attacks, evaluated from copies (the solver holds `sys`).
+    let (truth_u, truth_ol) = (sys.attack_u.clone(), sys.attack_ol.clone());
     let (bt, br) = (sys.block(3).start, sys.block(4).start);
     let nbrs = sys.nbrs.clone();
     let secondary = &scn.secondary;
@@ -721,6 +790,9 @@ pub fn run_microgrid(scn: &MicrogridScenario, cfg: &MgRunConfig) -> Result<MgRes
     let mut a = 0.0;
     let mut steps_left = scn.integrator.max_steps;
     let mut segments = 0;
+    let mut progress = cfg
+        .progress
+        .then(|| Progress::new(format!("microgrid {}", cfg.controller.as_str()), t_end));
     for &b in &cuts {
         segments += 1;
         sys.cap = if b < t_end {
@@ -767,6 +839,8 @@ pub fn run_microgrid(scn: &MicrogridScenario, cfg: &MgRunConfig) -> Result<MgRes
                 } else {
                     0.0
                 };
+                srow[4 * n + i] = SecondaryLoop::attack(&truth_u, t, i);
+                srow[5 * n + i] = SecondaryLoop::attack(&truth_ol, t, i);
             }
             let mut rec = |ch: usize, vals: &[f64]| -> Result<(), SimError> {
                 memory.record(ch, t, vals)?;
@@ -783,6 +857,9 @@ pub fn run_microgrid(scn: &MicrogridScenario, cfg: &MgRunConfig) -> Result<MgRes
                 return ControlFlow::Break(());
             }
             last_t = t;
+            if let Some(p) = progress.as_mut() {
+                p.update(t);
+            }
             ControlFlow::Continue(())
         })?;
         stats += outcome.stats;
@@ -802,13 +879,13 @@ pub fn run_microgrid(scn: &MicrogridScenario, cfg: &MgRunConfig) -> Result<MgRes
         d.finish()?;
     }
     let last = memory
-        .channel("microgrid")
+        .channel(MG_TRAJECTORY)
         .and_then(|c| c.row(c.len().wrapping_sub(1)));
     let (final_bus_voltages, final_currents) = last.map_or((vec![], vec![]), |(_, r)| {
         (r[..n].to_vec(), r[n..2 * n].to_vec())
     });
     let final_sharing_error = memory
-        .channel("measures")
+        .channel(MG_METRICS)
         .and_then(|c| c.column("sharing_error").and_then(|s| s.last().copied()))
         .unwrap_or(f64::NAN);
     let summary = MgSummary {
@@ -831,6 +908,8 @@ pub fn run_microgrid(scn: &MicrogridScenario, cfg: &MgRunConfig) -> Result<MgRes
         final_sharing_error,
         final_bus_voltages,
         final_currents,
+        meta,
+        units: units_block(DataKind::Microgrid, &channels, MG_SUMMARY_UNITS),
     };
     if let Some(dir) = &cfg.out_dir {
         let v = serde_json::to_value(&summary).map_err(|e| SimError::Io {
@@ -1142,6 +1221,7 @@ impl MicrogridScenario {
         Ok(Self {
             name: raw.name.unwrap_or_else(|| "microgrid".to_owned()),
             file: file.to_owned(),
+            source: src.to_owned(),
             spec,
             secondary,
             attacks,

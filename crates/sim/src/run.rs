@@ -26,7 +26,8 @@ use crate::hull::HullProjector;
 use crate::integrate::{AutoLu, Method, Options, RosenbrockScheme, Solver, Stats, Status};
 use crate::metrics::containment_error_output;
 use crate::record::{
-    ChannelSpec, CsvMcapRecorder, MemoryRecorder, Progress, Recorder, write_json_atomic,
+    ChannelSpec, CsvMcapRecorder, DataKind, McapExtras, MemoryRecorder, Progress, Recorder,
+    RunMeta, units_block, write_json_atomic,
 };
 use crate::scenario::{IntegratorMethod, Protocol, Scenario};
 
@@ -42,7 +43,8 @@ pub struct RunConfig {
     pub out_dir: Option<PathBuf>,
     /// Record the full trajectory channel (in memory and on disk).
     pub trajectory: bool,
-    /// Show a progress line on stderr (only on a terminal, only after 1 s).
+    /// Show a progress line on stderr (only after 1 s, only on a terminal
+    /// unless forced: [`crate::record::set_progress_forced`]).
     pub progress: bool,
     /// Set from another thread (e.g. a Ctrl-C handler) to stop the run cleanly.
     pub stop: Option<Arc<AtomicBool>>,
@@ -142,6 +144,8 @@ impl RunStatus {
 /// Maximum distance and error over a time window.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct PhaseSummary {
+    /// What the window is (`"before the attacks, t ∈ [0, 8] s"`, `"whole run"`).
+    pub name: String,
     /// Window start.
     pub t0: f64,
     /// Window end.
@@ -190,8 +194,14 @@ pub struct Summary {
     pub wall_time_s: f64,
     /// Per-phase maxima (the scenario's phases, plus the whole run).
     pub phases: Vec<PhaseSummary>,
-    /// dist(yᵢ, Co{±y_r}) at the last recorded time, per follower.
+    /// dist(yᵢ, Co{±y_r}) at the last recorded time, per follower (in
+    /// `summary.json`: `{"followers": [1, …], "values": [...]}`).
+    #[serde(serialize_with = "crate::record::serialize_labelled_followers")]
     pub final_dist: Vec<f64>,
+    /// What produced the run (also the MCAP file's metadata record).
+    pub meta: RunMeta,
+    /// Units of every recorded column and of the summary's quantities.
+    pub units: serde_json::Value,
 }
 
 /// The result of a run.
@@ -270,6 +280,10 @@ struct Meter {
     leaders_sent: Vec<f64>,
     followers_sent: Vec<f64>,
     u: Vec<f64>,
+    /// γᵃᵢ, γᴼᴸᵢ and γ̂ᵢ of one follower (recorded in the trajectory).
+    gamma_a: Vec<f64>,
+    gamma_ol: Vec<f64>,
+    gamma_hat: Vec<f64>,
     metrics_row: Vec<f64>,
     traj_row: Vec<f64>,
     trajectory: bool,
@@ -293,6 +307,9 @@ impl Meter {
             leaders_sent: vec![0.0; m * l],
             followers_sent: vec![0.0; n * l],
             u: vec![0.0; max_m],
+            gamma_a: vec![0.0; max_m],
+            gamma_ol: vec![0.0; l],
+            gamma_hat: vec![0.0; max_m],
             metrics_row: vec![0.0; 2 * n],
             traj_row: Vec::new(),
             trajectory,
@@ -359,6 +376,15 @@ impl Meter {
                 c.push(format!("sent_zeta_{}_{}", i + 1, k + 1));
             }
         }
+        // The attacks and the compensator's estimate (crate::record::units).
+        for (prefix, per) in [("gamma_a", false), ("gamma_ol", true), ("gamma_hat", false)] {
+            for i in 0..n {
+                let dim = if per { self.l } else { self.model.n_inputs(i) };
+                for k in 0..dim {
+                    c.push(format!("{prefix}_{}_{}", i + 1, k + 1));
+                }
+            }
+        }
         c
     }
 
@@ -420,6 +446,24 @@ impl Meter {
             }
             push(row, &self.leaders_sent);
             push(row, &self.followers_sent);
+            for i in 0..n {
+                let mi = self.model.n_inputs(i);
+                self.model
+                    .attack_values(i, t, &mut self.gamma_a[..mi], &mut self.gamma_ol);
+                push(row, &self.gamma_a[..mi]);
+            }
+            for i in 0..n {
+                let mi = self.model.n_inputs(i);
+                self.model
+                    .attack_values(i, t, &mut self.gamma_a[..mi], &mut self.gamma_ol);
+                push(row, &self.gamma_ol);
+            }
+            for i in 0..n {
+                let mi = self.model.n_inputs(i);
+                self.model
+                    .compensation_of(i, t, y, &mut self.gamma_hat[..mi])?;
+                push(row, &self.gamma_hat[..mi]);
+            }
         }
         Ok(())
     }
@@ -463,6 +507,10 @@ pub fn run(
     let dt = scenario.simulation.record_interval;
     let blow_up = scenario.simulation.blow_up;
 
+    let method = cfg.method.unwrap_or_else(|| method_of(scenario));
+    let rtol = cfg.rtol.unwrap_or(scenario.integrator.rtol);
+    let atol = cfg.atol.unwrap_or(scenario.integrator.atol);
+    let meta = RunMeta::new(&scenario.file, &scenario.source, method.name(), rtol, atol);
     let mut meter = Meter::new(model.clone(), scenario.output_dim(), cfg.trajectory)?;
     let mut channels = vec![ChannelSpec::new("metrics", meter.metrics_columns())];
     if cfg.trajectory {
@@ -478,7 +526,12 @@ pub fn run(
         })?;
         // trajectory/metrics CSV and run.mcap from one formatting pass, written on a
         // background thread so the integration does not wait for the disk.
-        disk.push(Box::new(CsvMcapRecorder::new(dir).background(true)));
+        disk.push(Box::new(
+            CsvMcapRecorder::new(dir)
+                .background(true)
+                .mcap_extras(McapExtras::of_run(DataKind::Paper, &meta, &scenario.source)),
+        ));
+        write_scenario_copy(dir, &scenario.source)?;
     }
     for d in &mut disk {
         d.start(&channels)?;
@@ -492,9 +545,6 @@ pub fn run(
         at = b;
     }
     cuts.push(t_end);
-    let method = cfg.method.unwrap_or_else(|| method_of(scenario));
-    let rtol = cfg.rtol.unwrap_or(scenario.integrator.rtol);
-    let atol = cfg.atol.unwrap_or(scenario.integrator.atol);
     let mut progress = if cfg.progress {
         Some(Progress::new(
             format!("{} run", cfg.protocol.as_str()),
@@ -611,13 +661,18 @@ pub fn run(
         d.finish()?;
     }
 
+    let onset = scenario
+        .attacks
+        .iter()
+        .map(|a| a.signal.window().0)
+        .min_by(f64::total_cmp);
     let mut phases: Vec<PhaseSummary> = scenario
         .simulation
         .phases
         .iter()
-        .map(|&[p0, p1]| phase(&memory, p0, p1))
+        .map(|&[p0, p1]| phase(&memory, phase_name(p0, p1, onset), p0, p1))
         .collect();
-    phases.push(phase(&memory, t0, t_end));
+    phases.push(phase(&memory, "whole run".to_owned(), t0, t_end));
     let final_dist = memory
         .channel("metrics")
         .map(|ch| {
@@ -646,6 +701,8 @@ pub fn run(
         wall_time_s: started.elapsed().as_secs_f64(),
         phases,
         final_dist,
+        meta,
+        units: units_block(DataKind::Paper, &channels, SUMMARY_UNITS),
     };
     if let Some(dir) = &cfg.out_dir {
         write_summary(dir, &summary)?;
@@ -657,10 +714,41 @@ pub fn run(
     })
 }
 
-fn phase(memory: &MemoryRecorder, t0: f64, t1: f64) -> PhaseSummary {
+/// Units of the quantities of `summary.json` (the `units.quantities` block).
+const SUMMARY_UNITS: &[(&str, &str)] = &[
+    ("t_end", "s"),
+    ("t_reached", "s"),
+    ("wall_time_s", "s"),
+    ("phases.t0", "s"),
+    ("phases.t1", "s"),
+    ("phases.max_dist", "1"),
+    ("phases.max_esy_norm", "1"),
+    ("final_dist.values", "1"),
+];
+
+/// A phase's name from its window and the first attack onset.
+fn phase_name(t0: f64, t1: f64, onset: Option<f64>) -> String {
+    let span = format!("t ∈ [{t0}, {t1}] s");
+    match onset {
+        Some(o) if t1 <= o => format!("before the attacks, {span}"),
+        Some(o) if t0 >= o => format!("under attack, {span}"),
+        Some(_) => format!("across the attack onset, {span}"),
+        None => span,
+    }
+}
+
+/// Writes the scenario's text as `<dir>/scenario.toml` (what `paboc report`
+/// shows), atomically.
+fn write_scenario_copy(dir: &Path, source: &str) -> Result<(), SimError> {
+    crate::record::atomic_write(dir.join("scenario.toml"), source.as_bytes())?;
+    Ok(())
+}
+
+fn phase(memory: &MemoryRecorder, name: String, t0: f64, t1: f64) -> PhaseSummary {
     let (max_dist, rows) = window_max(memory, "dist_", t0, t1);
     let (max_esy_norm, _) = window_max(memory, "esy_norm_", t0, t1);
     PhaseSummary {
+        name,
         t0,
         t1,
         rows,

@@ -106,7 +106,7 @@ fn multiplicative_mask_blows_up_the_observer() {
         offset: vec![1.0, -1.0, 1.0, -1.0],
     };
     let res = run(&scn, MgController::Proposed, 0.01, 1e-6);
-    let ch = res.memory.channel("microgrid").unwrap();
+    let ch = res.memory.channel("trajectory").unwrap();
     let first = (0..ch.len())
         .find(|&k| (1..=4).any(|i| ch.column(&format!("vbar_{i}")).unwrap()[k].abs() > 1000.0));
     let t = first.map(|k| ch.t[k]);
@@ -132,8 +132,8 @@ fn multiplicative_mask_blows_up_the_observer() {
 /// (value, time, 1-based DG).
 fn max_bus_difference(a: &MgResult, b: &MgResult, t0: f64, t1: f64) -> (f64, f64, usize) {
     let (ca, cb) = (
-        a.memory.channel("microgrid").unwrap(),
-        b.memory.channel("microgrid").unwrap(),
+        a.memory.channel("trajectory").unwrap(),
+        b.memory.channel("trajectory").unwrap(),
     );
     assert_eq!(ca.len(), cb.len());
     let mut worst = (0.0_f64, 0.0, 0);
@@ -206,7 +206,7 @@ fn literal_compensator_differs_from_default_once_sliding_is_lost() {
     // Before the attack the laws agree (both errors are ≈ 0).
     assert!(max_bus_difference(&l, &d, 0.0, 6.0).0 < 1e-3);
     // Sliding phase: the literal law holds the pre-attack voltages.
-    let cl = l.memory.channel("microgrid").unwrap();
+    let cl = l.memory.channel("trajectory").unwrap();
     let k6 = cl.t.iter().position(|&t| t >= 6.0 - 1e-9).unwrap();
     let mut hold = 0.0_f64;
     for i in 1..=4 {
@@ -264,8 +264,8 @@ fn proposed_attack_run_is_tolerance_converged() {
     let a = run(&scn, MgController::Proposed, 20.0, 0.01);
     let b = run(&tight, MgController::Proposed, 20.0, 0.01);
     let (ca, cb) = (
-        a.memory.channel("microgrid").unwrap(),
-        b.memory.channel("microgrid").unwrap(),
+        a.memory.channel("trajectory").unwrap(),
+        b.memory.channel("trajectory").unwrap(),
     );
     let mut worst = 0.0_f64;
     for i in 1..=4 {

@@ -10,7 +10,7 @@ pub const DEFAULT_CURRENT_LIMIT_FACTOR: f64 = 2.0;
 /// A microgrid description: one DG per bus (bus i is DG i's output
 /// capacitor), resistive lines, and the primary-control design rule.
 /// Deserialises with unknown fields rejected; [`Self::case_study`] holds the
-/// values of the case study (`shared/scenarios/microgrid.md`).
+/// values of the case study (`scenarios/microgrid.toml`).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct MicrogridSpec {

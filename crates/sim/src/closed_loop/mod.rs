@@ -417,6 +417,29 @@ impl ClosedLoop {
         )?)
     }
 
+    /// The compensator's estimate γ̂ᵢ of follower i at (t, y) into `out`
+    /// (length mᵢ): the term its controller subtracts from the nominal input
+    /// (zeros for a controller without compensator); for recording.
+    ///
+    /// # Errors
+    /// A controller error.
+    pub fn compensation_of(
+        &self,
+        i: usize,
+        t: f64,
+        y: &[f64],
+        out: &mut [f64],
+    ) -> Result<(), SimError> {
+        let lay = &self.layout;
+        Ok(self.agents[i].spec.controller.compensation_estimate(
+            t,
+            &y[lay.x_range(i)],
+            &y[lay.zeta_range(i)],
+            y[lay.rho + i],
+            out,
+        )?)
+    }
+
     /// The attacks on follower i at t: γᵃᵢ(t) into `actuator` (length mᵢ)
     /// and γᴼᴸᵢ(t) into `observer` (length l); zeros where unattacked. The
     /// time is capped as in the right-hand side.

@@ -3,15 +3,15 @@
 //! secondary control, with the voltage reference V_ref drawn as a
 //! reference line.
 //!
-//! V_ref is read from the recorded data: the `measures` channel holds
-//! `dev_i = V_i − V_ref` next to `v_i` in the `microgrid` channel, so
+//! V_ref is read from the recorded data: the `metrics` channel holds
+//! `dev_i = V_i − V_ref` next to `v_i` in the `trajectory` channel, so
 //! `V_ref = v_1 − dev_1` at any recorded time.
 
 use std::path::{Path, PathBuf};
 
 use crate::SimError;
-use crate::figures::agent_style_legend;
-use crate::microgrid::MgResult;
+use crate::figures::{agent_style_legend, attack_compensation_figure};
+use crate::microgrid::{MG_METRICS, MG_SECONDARY, MG_TRAJECTORY, MgResult};
 use crate::record::figure::{
     Dash, INK, LineChart, LinePanels, PROPOSED, STANDARD, Stroke, line_chart, line_panels,
 };
@@ -27,15 +27,15 @@ fn dash_of(controller: &str) -> Dash {
 
 /// V_ref recovered from the recorded channels (see the module docs).
 fn v_ref(res: &MgResult) -> Option<f64> {
-    let mg = res.memory.channel("microgrid")?;
-    let ms = res.memory.channel("measures")?;
+    let mg = res.memory.channel(MG_TRAJECTORY)?;
+    let ms = res.memory.channel(MG_METRICS)?;
     let v = mg.column("v_1")?;
     let d = ms.column("dev_1")?;
     v.iter().zip(d).map(|(a, b)| a - b).find(|x| x.is_finite())
 }
 
 fn n_dgs(res: &MgResult) -> usize {
-    res.memory.channel("microgrid").map_or(0, |ch| {
+    res.memory.channel(MG_TRAJECTORY).map_or(0, |ch| {
         ch.spec
             .columns
             .iter()
@@ -59,7 +59,7 @@ fn panel<'a>(
     };
     let mut chart = LineChart::new(title, "t (s)", y_label);
     let dash = dash_of(controller);
-    if let Some(ch) = res.memory.channel("microgrid") {
+    if let Some(ch) = res.memory.channel(MG_TRAJECTORY) {
         for i in 1..=n_dgs(res) {
             if let Some(y) = ch.column(&format!("{prefix}{i}")) {
                 chart = chart.styled(
@@ -107,6 +107,31 @@ pub fn write_figures(
     onset: Option<f64>,
 ) -> Result<Vec<PathBuf>, SimError> {
     let mut out = Vec::new();
+    // The attacks against the compensator's estimate: from the proposed run
+    // when there is one (the conventional layer has no compensator).
+    if let Some((name, res)) = runs
+        .iter()
+        .find(|(n, _)| *n == "proposed")
+        .or_else(|| runs.first())
+        && let Some(ch) = res.memory.channel(MG_SECONDARY)
+    {
+        let title = if *name == "proposed" {
+            "DC microgrid: the attacks on each DG and the compensator's estimate γ̂ (proposed secondary control)".to_owned()
+        } else {
+            format!(
+                "DC microgrid: the attacks on each DG ({name} secondary control: no compensator, γ̂ = 0)"
+            )
+        };
+        out.extend(attack_compensation_figure(
+            dir,
+            "microgrid_attack_compensation",
+            &title,
+            ch,
+            n_dgs(res),
+            "DG",
+            onset,
+        )?);
+    }
     if let [(name, res)] = runs {
         for (stem, voltage, what) in [
             ("microgrid_voltages", true, "Bus voltages"),

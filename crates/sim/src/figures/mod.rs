@@ -6,7 +6,8 @@
 //! | function | files (`<stem>.svg` and `.png`) | written by |
 //! |---|---|---|
 //! | [`topology_figure`] | `topology` | `paboc run`, `paboc compare` |
-//! | [`run_figures`] | `topology`, `containment_error_<k>`, `distance`, `snapshots`, `mask_leader`, `mask_follower` (proposed) | `paboc run`, `paboc compare` (per protocol) |
+//! | [`run_figures`] | `topology`, `containment_error_<k>`, `distance`, `snapshots`, `mask_leader`, `mask_follower` (proposed), `attack_compensation` | `paboc run`, `paboc compare` (per protocol) |
+//! | [`attack_compensation_figure`] | `attack_compensation` (paper runs), `microgrid_attack_compensation` | the two above and `paboc microgrid` |
 //! | [`comparison_figures`] | `topology`, `compare_distance`, `compare_containment_error`, `compare_containment_error_<k>` | `paboc compare` |
 //! | [`microgrid::write_figures`] | `microgrid_voltages`, `microgrid_currents` (one controller), `microgrid` (both: panels (a)–(d)) | `paboc microgrid` |
 //! | [`eavesdrop_figure`] | `eavesdrop_error` | `paboc eavesdrop` |
@@ -14,13 +15,15 @@
 //!
 //! The figures read only what a run records: `RunResult.memory` channels
 //! `metrics` (`esy_norm_i`, `dist_i`) and `trajectory` (`y_*`, `esy_*`,
-//! `x_*`, `sent_*`, `zeta_*`), and the microgrid's `microgrid` and
-//! `measures` channels.
+//! `x_*`, `sent_*`, `zeta_*`, `gamma_*`), and the microgrid's `microgrid`,
+//! `measures` and `secondary` channels.
 
+mod attack;
 pub mod microgrid;
 mod paper;
 mod studies;
 
+pub use attack::attack_compensation_figure;
 pub use paper::{comparison_figures, run_figures, topology_figure};
 pub use studies::{EAVESDROP_MIN_WINDOW, eavesdrop_figure, envelope_figure};
 

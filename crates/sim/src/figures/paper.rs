@@ -7,6 +7,7 @@ use std::path::{Path, PathBuf};
 use paboc_graph::StructuralBalance;
 
 use crate::SimError;
+use crate::figures::attack::attack_compensation_figure;
 use crate::figures::{agent_style_legend, protocol_dash, subscript};
 use crate::record::ChannelData;
 use crate::record::figure::{
@@ -204,6 +205,23 @@ pub fn run_figures(
     if protocol == Protocol::Proposed {
         out.extend(mask_figures(scenario, traj, dir)?);
     }
+    let title = match protocol {
+        Protocol::Proposed => {
+            "Attacks and the compensator's estimate per attacked follower (proposed protocol)"
+        }
+        Protocol::Standard => {
+            "Attacks per attacked follower (standard protocol: no compensator, γ̂ = 0)"
+        }
+    };
+    out.extend(attack_compensation_figure(
+        dir,
+        "attack_compensation",
+        title,
+        traj,
+        n,
+        "follower",
+        onset,
+    )?);
     Ok(out)
 }
 

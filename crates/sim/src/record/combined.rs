@@ -9,8 +9,8 @@ use std::thread::JoinHandle;
 
 use crate::record::mcap_file::log_time_ns;
 use crate::record::{
-    ChannelSpec, CsvRecorder, FormattedRow, McapRecorder, RecordError, Recorder, check_row,
-    validate_specs,
+    ChannelSpec, CsvRecorder, FormattedRow, McapExtras, McapRecorder, RecordError, Recorder,
+    check_row, validate_specs,
 };
 
 /// Rows per batch handed to the background thread.
@@ -319,6 +319,17 @@ impl CsvMcapRecorder {
     #[must_use]
     pub fn background(mut self, on: bool) -> Self {
         self.background = on;
+        self
+    }
+
+    /// With the MCAP file's metadata record, scenario attachment and schema
+    /// units (see [`McapExtras`]); takes effect at [`start`](Recorder::start),
+    /// ignored after it.
+    #[must_use]
+    pub fn mcap_extras(mut self, extras: McapExtras) -> Self {
+        if let State::New(w) = &mut self.state {
+            w.mcap.extras = extras;
+        }
         self
     }
 

@@ -6,10 +6,43 @@ use std::io::BufWriter;
 use std::path::{Path, PathBuf};
 
 use crate::record::atomic::{TrickleSyncFile, sync_and_rename, tmp_path};
+use crate::record::meta::{DataKind, RunMeta, describe_column};
 use crate::record::{ChannelSpec, FormattedRow, RecordError, Recorder, check_row, validate_specs};
 
 /// The file name used by [`McapRecorder::new`].
 pub const MCAP_FILE_NAME: &str = "run.mcap";
+
+/// The name of the MCAP metadata record holding a run's [`RunMeta`].
+pub const MCAP_METADATA_NAME: &str = "paboc.run";
+
+/// The name of the MCAP attachment holding the scenario's text.
+pub const MCAP_SCENARIO_ATTACHMENT: &str = "scenario.toml";
+
+/// What a run's MCAP file carries besides its messages: the model the
+/// columns belong to (for the schemas' units and descriptions), a metadata
+/// record and the scenario file as an attachment.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct McapExtras {
+    /// The model of the columns (`None`: schemas without units).
+    pub kind: Option<DataKind>,
+    /// The metadata record `paboc.run` (`None`: none written).
+    pub metadata: Option<BTreeMap<String, String>>,
+    /// The scenario text, attached as `scenario.toml` (`None`: none).
+    pub scenario: Option<String>,
+}
+
+impl McapExtras {
+    /// The extras of a run: the column kind, `meta` as the metadata record
+    /// and `scenario_text` as the attachment.
+    #[must_use]
+    pub fn of_run(kind: DataKind, meta: &RunMeta, scenario_text: &str) -> McapExtras {
+        McapExtras {
+            kind: Some(kind),
+            metadata: Some(meta.to_string_map()),
+            scenario: Some(scenario_text.to_owned()),
+        }
+    }
+}
 
 /// Writes all channels into one MCAP file (layout, topics and schemas in the
 /// [module docs](crate::record)), atomically: the file is written as
@@ -28,6 +61,7 @@ pub struct McapRecorder {
     json: String,
     row: FormattedRow,
     finished: bool,
+    pub(crate) extras: McapExtras,
 }
 
 /// The MCAP log time of a row at `t`: `round(t·1e9)` nanoseconds, or why
@@ -76,7 +110,16 @@ impl McapRecorder {
             json: String::with_capacity(1024),
             row: FormattedRow::default(),
             finished: false,
+            extras: McapExtras::default(),
         }
+    }
+
+    /// With the metadata record, attachment and schema units of `extras`
+    /// (written at [`start`](Recorder::start)).
+    #[must_use]
+    pub fn extras(mut self, extras: McapExtras) -> Self {
+        self.extras = extras;
+        self
     }
 
     /// The final path of the MCAP file.
@@ -84,19 +127,26 @@ impl McapRecorder {
         &self.path
     }
 
-    /// The JSON Schema (draft 2020-12) of the messages of `spec`.
-    pub fn json_schema(spec: &ChannelSpec) -> serde_json::Value {
+    /// The JSON Schema (draft 2020-12) of the messages of `spec`; with a
+    /// `kind`, each field's `description` says what it holds and its `unit`
+    /// (a non-standard annotation keyword, ignored by validators) its unit.
+    pub fn json_schema(spec: &ChannelSpec, kind: Option<DataKind>) -> serde_json::Value {
         let mut props = serde_json::Map::new();
         props.insert(
             "t".into(),
-            serde_json::json!({"type": "number", "description": "simulation time in seconds"}),
+            serde_json::json!({"type": "number", "description": "simulation time", "unit": "s"}),
         );
         for c in &spec.columns {
-            props.insert(
-                c.clone(),
-                serde_json::json!({"type": ["number", "null"],
-                    "description": "null when the value is NaN or infinite"}),
-            );
+            let info = kind.and_then(|k| describe_column(k, c));
+            let mut field = serde_json::json!({"type": ["number", "null"]});
+            let what = info
+                .as_ref()
+                .map_or_else(|| format!("column {c}"), |i| i.description.clone());
+            field["description"] = format!("{what}; null when the value is NaN or infinite").into();
+            if let Some(i) = info {
+                field["unit"] = i.unit.into();
+            }
+            props.insert(c.clone(), field);
         }
         let mut required = vec!["t".to_string()];
         required.extend(spec.columns.iter().cloned());
@@ -180,7 +230,7 @@ impl Recorder for McapRecorder {
         validate_specs(channels)?;
         let file = File::create(&self.tmp).map_err(|e| RecordError::io("create", &self.tmp, e))?;
         let opts = mcap::WriteOptions::new()
-            .compression(None)
+            .compression(Some(mcap::Compression::Zstd))
             .profile("")
             .library(concat!("paboc-sim ", env!("CARGO_PKG_VERSION")));
         let mut w = opts
@@ -190,11 +240,30 @@ impl Recorder for McapRecorder {
             ))
             .map_err(|e| self.mcap_err(e))?;
         let meta = BTreeMap::new();
+        if let Some(m) = &self.extras.metadata {
+            w.write_metadata(&mcap::records::Metadata {
+                name: MCAP_METADATA_NAME.to_owned(),
+                metadata: m.clone(),
+            })
+            .map_err(|e| self.mcap_err(e))?;
+        }
+        if let Some(text) = &self.extras.scenario {
+            w.attach(&mcap::Attachment {
+                log_time: 0,
+                create_time: 0,
+                name: MCAP_SCENARIO_ATTACHMENT.to_owned(),
+                media_type: "application/toml".to_owned(),
+                data: std::borrow::Cow::Borrowed(text.as_bytes()),
+            })
+            .map_err(|e| self.mcap_err(e))?;
+        }
         for ch in channels {
             let schema =
-                serde_json::to_vec(&Self::json_schema(ch)).map_err(|source| RecordError::Json {
-                    path: self.path.clone(),
-                    source,
+                serde_json::to_vec(&Self::json_schema(ch, self.extras.kind)).map_err(|source| {
+                    RecordError::Json {
+                        path: self.path.clone(),
+                        source,
+                    }
                 })?;
             let sid = w
                 .add_schema(&format!("paboc.{}", ch.name), "jsonschema", &schema)

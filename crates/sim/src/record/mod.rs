@@ -49,10 +49,14 @@
 //! (`round(t·1e9)`), so `t` must be finite and non-negative. The schema of a
 //! channel is a JSON Schema (draft 2020-12) object schema whose properties are
 //! `t` (`"type": "number"`) and each column (`"type": ["number", "null"]`), all
-//! required. Foxglove plots such channels directly (`/metrics.dist_1` etc.).
-//! The file is written without compression (the workspace builds `mcap`
-//! without its `zstd`/`lz4` features), chunked, with a summary section and
-//! message indexes.
+//! required; with [`McapExtras::kind`] each property also has a
+//! `description` (what the column holds, [`describe_column`]) and a `unit`.
+//! Foxglove plots such channels directly (`/metrics.dist_1` etc.).
+//! The file is chunked with zstd-compressed chunks (the `mcap` crate's
+//! `zstd` feature; the Python `mcap` reader needs the `zstandard` package),
+//! with a summary section and message indexes. A run's file also holds
+//! ([`McapExtras`]) a metadata record `paboc.run` (the [`RunMeta`] fields as
+//! text) and the scenario text as the attachment `scenario.toml`.
 //!
 //! ## Atomicity and interruption
 //!
@@ -78,7 +82,9 @@
 //!
 //! # Progress
 //!
-//! [`Progress`] draws a single self-updating line on stderr for long runs.
+//! [`Progress`] draws a single self-updating line on stderr for long runs
+//! (simulated time, or items such as envelope cases and sweep seeds), only
+//! when stderr is a terminal unless [`set_progress_forced`] (`--progress`).
 //!
 //! # Example
 //!
@@ -106,6 +112,7 @@ mod error;
 pub mod figure;
 mod mcap_file;
 mod memory;
+mod meta;
 mod progress;
 mod text;
 
@@ -113,9 +120,15 @@ pub use crate::record::atomic::{AtomicFile, TrickleSyncFile, atomic_write, write
 pub use crate::record::combined::CsvMcapRecorder;
 pub use crate::record::csv::CsvRecorder;
 pub use crate::record::error::RecordError;
-pub use crate::record::mcap_file::{MCAP_FILE_NAME, McapRecorder};
+pub use crate::record::mcap_file::{MCAP_FILE_NAME, McapExtras, McapRecorder};
 pub use crate::record::memory::{ChannelData, MemoryRecorder};
-pub use crate::record::progress::Progress;
+pub use crate::record::meta::{
+    ColumnInfo, DataKind, MetaIntegrator, RunMeta, describe_column, serialize_labelled_dgs,
+    serialize_labelled_followers, sha256_hex, units_block,
+};
+pub use crate::record::progress::{
+    Progress, set_forced as set_progress_forced, stderr_enabled as progress_enabled,
+};
 pub(crate) use crate::record::text::FormattedRow;
 
 /// Declaration of one recorded channel: its name and its value columns.

@@ -1,7 +1,36 @@
 //! [`Progress`]: a single self-updating progress line on stderr.
+//!
+//! Shown by default only when stderr is a terminal; [`set_forced`] (the
+//! CLI's `--progress`) shows it on any stderr, then as plain lines (one
+//! every 2 s at most) instead of a line redrawn in place.
 
 use std::io::{IsTerminal, Write};
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
+
+/// Set by [`set_forced`].
+static FORCED: AtomicBool = AtomicBool::new(false);
+
+/// Shows progress on stderr even when it is not a terminal (`--progress`).
+pub fn set_forced(on: bool) {
+    FORCED.store(on, Ordering::Relaxed);
+}
+
+/// `true` if progress is shown on stderr: it is a terminal, or
+/// [`set_forced`] was called with `true`.
+#[must_use]
+pub fn stderr_enabled() -> bool {
+    FORCED.load(Ordering::Relaxed) || std::io::stderr().is_terminal()
+}
+
+/// What a [`Progress`] counts.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Unit {
+    /// Simulated time in seconds: `t = 9.00 / 20 s`.
+    Time,
+    /// Items: `case 3 / 14`.
+    Count(&'static str),
+}
 
 /// A progress line `label [#####.....]  45.0%  t = 9.00 / 20 s  1.2 s, ETA 1.5 s`
 /// redrawn in place with a carriage return.
@@ -24,15 +53,28 @@ pub struct Progress<W: Write = std::io::Stderr> {
     drawn: bool,
     finished: bool,
     line: String,
+    unit: Unit,
+    /// Redraw in place with `\r` (a terminal) or write whole lines.
+    in_place: bool,
 }
 
 impl Progress<std::io::Stderr> {
     /// A progress line on stderr for a quantity running from 0 to `total`
-    /// (e.g. the final simulation time), shown only if stderr is a terminal.
+    /// (e.g. the final simulation time), shown only if stderr is a terminal
+    /// or progress is forced ([`set_forced`]).
     pub fn new(label: impl Into<String>, total: f64) -> Self {
         let err = std::io::stderr();
-        let enabled = err.is_terminal();
-        Self::with_writer(err, enabled, label, total)
+        let terminal = err.is_terminal();
+        let p = Self::with_writer(err, stderr_enabled(), label, total);
+        if terminal { p } else { p.lines() }
+    }
+
+    /// A progress line on stderr counting `total` items named `item`
+    /// (`case 3 / 14`), shown as [`Progress::new`].
+    pub fn count(label: impl Into<String>, item: &'static str, total: usize) -> Self {
+        let mut p = Self::new(label, total as f64);
+        p.unit = Unit::Count(item);
+        p
     }
 }
 
@@ -51,6 +93,26 @@ impl<W: Write> Progress<W> {
             drawn: false,
             finished: false,
             line: String::with_capacity(128),
+            unit: Unit::Time,
+            in_place: true,
+        }
+    }
+
+    /// Writes whole lines (for a log, not a terminal): no `\r`, at most one
+    /// line every 2 s, nothing erased at the end.
+    #[must_use]
+    pub fn lines(mut self) -> Self {
+        self.in_place = false;
+        self.interval = Duration::from_secs(2);
+        self
+    }
+
+    /// Writes `text` and a newline at once if the output is enabled (a
+    /// header before the progress line).
+    pub fn header(&mut self, text: &str) {
+        if self.enabled {
+            let _ = writeln!(self.out, "{text}");
+            let _ = self.out.flush();
         }
     }
 
@@ -105,25 +167,29 @@ impl<W: Write> Progress<W> {
         let filled = ((frac * WIDTH as f64).round() as usize).min(WIDTH);
         let secs = elapsed.as_secs_f64();
         self.line.clear();
-        self.line.push('\r');
+        if self.in_place {
+            self.line.push('\r');
+        }
         let _ = write!(self.line, "{} [", self.label);
         for k in 0..WIDTH {
             self.line.push(if k < filled { '#' } else { '.' });
         }
-        let _ = write!(
-            self.line,
-            "] {:5.1}%  t = {:.2} / {} s  {:.1} s",
-            100.0 * frac,
-            done,
-            self.total,
-            secs
-        );
+        let _ = write!(self.line, "] {:5.1}%  ", 100.0 * frac);
+        let _ = match self.unit {
+            Unit::Time => write!(self.line, "t = {:.2} / {} s", done, self.total),
+            Unit::Count(item) => write!(self.line, "{item} {done} / {}", self.total),
+        };
+        let _ = write!(self.line, "  {secs:.1} s");
         if frac > 0.0 && frac < 1.0 {
             let eta = secs * (1.0 - frac) / frac;
             let _ = write!(self.line, ", ETA {eta:.1} s");
         }
-        // Pad so that a shorter line fully overwrites a longer previous one.
-        self.line.push_str("    ");
+        if self.in_place {
+            // Pad so that a shorter line fully overwrites a longer previous one.
+            self.line.push_str("    ");
+        } else {
+            self.line.push('\n');
+        }
         let _ = self.out.write_all(self.line.as_bytes());
         let _ = self.out.flush();
         self.drawn = true;
@@ -135,7 +201,7 @@ impl<W: Write> Progress<W> {
             return;
         }
         self.finished = true;
-        if self.drawn {
+        if self.drawn && self.in_place {
             let blank = " ".repeat(self.line.len());
             let _ = write!(self.out, "\r{blank}\r");
             let _ = self.out.flush();

@@ -974,6 +974,20 @@ fn progress_line() {
     short.update(0.5);
     short.finish();
     assert!(short.get_ref().is_empty());
+
+    // For a log: whole lines, throttled, nothing erased.
+    let mut log = Progress::with_writer(Vec::new(), true, "sweep", 4.0)
+        .lines()
+        .delay(Duration::ZERO);
+    log.header("sweep: 4 seeds");
+    log.update(1.0);
+    log.update(2.0); // within 2 s of the previous line: not drawn
+    log.finish();
+    let s = String::from_utf8(log.get_ref().clone()).unwrap();
+    assert!(!s.contains('\r'), "{s:?}");
+    assert_eq!(s.lines().count(), 2, "{s:?}");
+    assert!(s.starts_with("sweep: 4 seeds\nsweep ["), "{s:?}");
+    assert!(s.contains(" 25.0%"), "{s:?}");
 }
 
 #[test]
@@ -1298,4 +1312,53 @@ fn combined_recorder_reports_write_errors() {
         let bytes = std::fs::read(dir.path().join("run.mcap")).unwrap();
         assert!(mcap::Summary::read(&bytes).unwrap().is_some());
     }
+}
+
+#[test]
+fn mcap_extras_metadata_attachment_units_and_zstd_chunks() {
+    use crate::record::{DataKind, McapExtras, RunMeta};
+    let dir = TempDir::new("mcap-extras");
+    let text = "version = 1\nname = \"x\"\n";
+    let meta = RunMeta::new("x.toml", text, "ros34pw2", 1e-6, 1e-9).with_seed(7);
+    let mut rec =
+        McapRecorder::new(dir.path()).extras(McapExtras::of_run(DataKind::Paper, &meta, text));
+    let spec = [ChannelSpec::new("metrics", ["dist_1", "esy_norm_1"])];
+    rec.start(&spec).unwrap();
+    for k in 0..2000 {
+        let t = f64::from(k) * 0.01;
+        rec.record(0, t, &[t.sin(), t.cos()]).unwrap();
+    }
+    rec.finish().unwrap();
+    let bytes = std::fs::read(dir.path().join("run.mcap")).unwrap();
+    let summary = mcap::Summary::read(&bytes).unwrap().expect("summary");
+    assert!(!summary.chunk_indexes.is_empty());
+    for c in &summary.chunk_indexes {
+        assert_eq!(c.compression, "zstd");
+        assert!(c.compressed_size < c.uncompressed_size, "{c:?}");
+    }
+    let [m] = summary.metadata_indexes.as_slice() else {
+        panic!("one metadata record: {:?}", summary.metadata_indexes)
+    };
+    let md = mcap::read::metadata(&bytes, m).unwrap();
+    assert_eq!(md.name, "paboc.run");
+    assert_eq!(md.metadata, meta.to_string_map());
+    assert_eq!(md.metadata["seed"], "7");
+    assert_eq!(
+        md.metadata["scenario_sha256"],
+        crate::record::sha256_hex(text.as_bytes())
+    );
+    let [a] = summary.attachment_indexes.as_slice() else {
+        panic!("one attachment")
+    };
+    let att = mcap::read::attachment(&bytes, a).unwrap();
+    assert_eq!(att.name, "scenario.toml");
+    assert_eq!(att.data.as_ref(), text.as_bytes());
+    let schema = summary.schemas.values().next().unwrap();
+    let s: serde_json::Value = serde_json::from_slice(&schema.data).unwrap();
+    assert_eq!(s["properties"]["t"]["unit"], "s");
+    assert_eq!(s["properties"]["dist_1"]["unit"], "1");
+    let d = s["properties"]["dist_1"]["description"].as_str().unwrap();
+    assert!(d.contains("convex hull") && d.contains("null when"), "{d}");
+    // The messages still read back.
+    assert_eq!(mcap::MessageStream::new(&bytes).unwrap().count(), 2000);
 }

@@ -284,6 +284,10 @@ pub struct Scenario {
     pub description: String,
     /// The file it came from, as given.
     pub file: String,
+    /// The text it was parsed from (recorded with a run: its SHA-256 in the
+    /// metadata, the text itself as `scenario.toml` and an MCAP attachment).
+    #[serde(skip)]
+    pub source: String,
     /// Exosystem S (l × l).
     pub s: DMatrix<f64>,
     /// Exosystem output R (z × l).
@@ -919,6 +923,7 @@ impl Ctx<'_> {
             name: raw.name.unwrap_or_else(|| "unnamed".to_owned()),
             description: raw.description.unwrap_or_default(),
             file: self.file.to_owned(),
+            source: self.src.to_owned(),
             s,
             r,
             leaders,
