@@ -4,7 +4,6 @@
 //! 2 invalid input or I/O (also: the output directory is locked by another
 //! process), 130 interrupted by SIGINT, 143 interrupted by SIGTERM.
 
-use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
@@ -22,6 +21,7 @@ mod output;
 mod perf_cmd;
 mod privacy_cmd;
 mod privacy_study_cmd;
+mod report_cmd;
 mod sweep_cmd;
 
 use output::Signals;
@@ -52,6 +52,9 @@ struct Cli {
     /// instead of refusing (exit 2).
     #[arg(long, global = true)]
     wait_lock: bool,
+    /// Show progress on stderr even when it is not a terminal (as plain lines).
+    #[arg(long, global = true)]
+    progress: bool,
 }
 
 #[derive(Debug, Clone, Copy, ValueEnum)]
@@ -296,6 +299,16 @@ enum Command {
         /// Output directory or manifest file.
         path: PathBuf,
     },
+    /// One self-contained HTML page for a run, compare or microgrid output
+    /// directory: summary table, provenance, figures (inline SVG), check
+    /// report and scenario.
+    Report {
+        /// The output directory of `paboc run`, `compare` or `microgrid`.
+        dir: PathBuf,
+        /// The HTML file (default: DIR/report.html).
+        #[arg(long)]
+        out: Option<PathBuf>,
+    },
     /// Merge sweep shard files into one CSV ordered by seed.
     SweepMerge {
         /// Shard files.
@@ -322,6 +335,7 @@ fn invalid(e: impl Into<anyhow::Error>) -> Failure {
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
+    paboc_sim::record::set_progress_forced(cli.progress);
     match dispatch(cli) {
         Ok(code) => ExitCode::from(code),
         Err(f) => {
@@ -462,7 +476,7 @@ fn dispatch(cli: Cli) -> Result<u8, Failure> {
             cfg.failed_checks = failed_checks;
             cfg.t_end = t_end;
             cfg.out_dir = Some(out.clone());
-            cfg.progress = std::io::stderr().is_terminal();
+            cfg.progress = true;
             cfg.stop = Some(sig.stop.clone());
             cfg.min_speed = min_speed;
             cfg.warn = true;
@@ -592,7 +606,7 @@ fn dispatch(cli: Cli) -> Result<u8, Failure> {
             let mut cfg = RunConfig::new(Protocol::Proposed);
             cfg.failed_checks = failed_checks;
             cfg.t_end = t_end;
-            cfg.progress = std::io::stderr().is_terminal();
+            cfg.progress = true;
             cfg.stop = Some(sig.stop.clone());
             cfg.min_speed = min_speed;
             cfg.warn = true;
@@ -640,6 +654,11 @@ fn dispatch(cli: Cli) -> Result<u8, Failure> {
             out,
         } => {
             perf_cmd::generate(followers, seed, out.as_deref()).map_err(invalid)?;
+            Ok(0)
+        }
+        Command::Report { dir, out } => {
+            let path = report_cmd::report_cmd(&dir, out.as_deref()).map_err(invalid)?;
+            outln!("report written to {}", path.display());
             Ok(0)
         }
         Command::Sweep {

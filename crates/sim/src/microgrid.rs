@@ -73,7 +73,8 @@ use crate::SimError;
 use crate::driver::{Control, DriverSettings, Probe, drive};
 use crate::integrate::{Method, OdeSystem, RosenbrockScheme};
 use crate::record::{
-    ChannelSpec, CsvMcapRecorder, MemoryRecorder, Progress, Recorder, write_json_atomic,
+    ChannelSpec, CsvMcapRecorder, DataKind, McapExtras, MemoryRecorder, Progress, Recorder,
+    RunMeta, atomic_write, units_block, write_json_atomic,
 };
 use crate::run::{ProgressProbe, RunStatus};
 use crate::scenario::{ScenarioError, line_col};
@@ -180,6 +181,9 @@ pub struct MicrogridScenario {
     pub name: String,
     /// File (for messages).
     pub file: String,
+    /// The text it was parsed from (recorded with a run, see
+    /// [`crate::record::RunMeta`]).
+    pub source: String,
     /// The electrical network, DGs and primary design.
     pub spec: MicrogridSpec,
     /// The secondary layer.
@@ -405,6 +409,19 @@ impl SecondaryLoop {
         list.iter().map(|a| a.component(t, i)).sum()
     }
 
+    /// The true attacks on DG i at t: (γᵃᵢ(t) on the secondary input,
+    /// γᴼᴸᵢ(t) on the average observer), summed over the scenario's attacks;
+    /// (0, 0) without attacks. Evaluated at t itself (not capped at a
+    /// segment's left limit): at a switching time this is the value after
+    /// the switch.
+    #[must_use]
+    pub fn attack_values(&self, i: usize, t: f64) -> (f64, f64) {
+        (
+            Self::attack(&self.attack_u, t, i),
+            Self::attack(&self.attack_ol, t, i),
+        )
+    }
+
     /// β(t) of the compensator.
     #[must_use]
     pub fn beta(&self, t: f64) -> f64 {
@@ -518,7 +535,8 @@ pub struct MgRunConfig {
     pub t_end: Option<f64>,
     /// Record interval (default: the scenario's).
     pub record_interval: Option<f64>,
-    /// Output directory (`microgrid.csv`, `measures.csv`, `secondary.csv`, `run.mcap`, `summary.json`).
+    /// Output directory (`trajectory.csv`, `metrics.csv`, `secondary.csv`,
+    /// `run.mcap`, `summary.json`, `scenario.toml`).
     pub out_dir: Option<PathBuf>,
     /// Set from another thread (e.g. a signal handler) to stop the run cleanly.
     pub stop: Option<Arc<AtomicBool>>,
@@ -583,23 +601,55 @@ pub struct MgSummary {
     pub wall_time_s: f64,
     /// Maxima over [measure_from, t_end].
     pub window: MgWindow,
-    /// Sharing error at the last recorded time.
+    /// Sharing error at the last recorded time (a fraction: 0.05 = 5 %).
     pub final_sharing_error: f64,
-    /// Bus voltages at the last recorded time (V).
+    /// Bus voltages at the last recorded time (V); in `summary.json`
+    /// `{"dgs": [1, …], "values": [...]}`.
+    #[serde(serialize_with = "crate::record::serialize_labelled_dgs")]
     pub final_bus_voltages: Vec<f64>,
-    /// Inductor currents at the last recorded time (A).
+    /// Inductor currents at the last recorded time (A), labelled as above.
+    #[serde(serialize_with = "crate::record::serialize_labelled_dgs")]
     pub final_currents: Vec<f64>,
+    /// What produced the run (also the MCAP file's metadata record).
+    pub meta: RunMeta,
+    /// Units of every recorded column and of the summary's quantities.
+    pub units: serde_json::Value,
 }
+
+/// Channel names of a microgrid run (the CSV file stems and MCAP topics,
+/// named like a paper run's: `metrics` for the measures, `trajectory` for
+/// the states).
+pub const MG_TRAJECTORY: &str = "trajectory";
+/// The measures channel (see [`MG_TRAJECTORY`]).
+pub const MG_METRICS: &str = "metrics";
+/// The secondary layer's internals and the attacks (see [`MG_TRAJECTORY`]).
+pub const MG_SECONDARY: &str = "secondary";
+
+/// Units of the quantities of a microgrid `summary.json`.
+const MG_SUMMARY_UNITS: &[(&str, &str)] = &[
+    ("t_end", "s"),
+    ("t_reached", "s"),
+    ("wall_time_s", "s"),
+    ("window.t0", "s"),
+    ("window.t1", "s"),
+    ("window.max_abs_average_error", "V"),
+    ("window.max_abs_deviation", "V"),
+    ("window.max_sharing_error", "1"),
+    ("final_sharing_error", "1"),
+    ("final_bus_voltages.values", "V"),
+    ("final_currents.values", "A"),
+];
 
 /// The result of a microgrid run.
 #[derive(Debug)]
 pub struct MgResult {
     /// The summary.
     pub summary: MgSummary,
-    /// Channels `microgrid` (v_i, i_i, vbar_i), `measures`
+    /// Channels `trajectory` (v_i, i_i, vbar_i), `metrics`
     /// (avg_error, dev_i, sharing_error) and `secondary` (theta_i, rho_hat_i,
     /// w_i, gamma_hat_i: the adaptive gains, the compensator's local error and
-    /// its output; zero for the conventional layer).
+    /// its output, zero for the conventional layer; gamma_a_i, gamma_ol_i: the
+    /// true attacks on the secondary input and the average observer).
     pub memory: MemoryRecorder,
 }
 
@@ -613,7 +663,7 @@ impl MgResult {
     /// Sharing error at the recorded time closest to `t`.
     #[must_use]
     pub fn sharing_error_at(&self, t: f64) -> Option<f64> {
-        let ch = self.memory.channel("measures")?;
+        let ch = self.memory.channel(MG_METRICS)?;
         let k =
             ch.t.iter()
                 .enumerate()
@@ -631,7 +681,7 @@ fn window(mem: &MemoryRecorder, t0: f64, t1: f64) -> MgWindow {
         max_abs_deviation: f64::NAN,
         max_sharing_error: f64::NAN,
     };
-    let Some(ch) = mem.channel("measures") else {
+    let Some(ch) = mem.channel(MG_METRICS) else {
         return w;
     };
     let nan_inf = |v: f64| if v.is_nan() { f64::INFINITY } else { v.abs() };
@@ -691,15 +741,23 @@ pub fn run_microgrid(scn: &MicrogridScenario, cfg: &MgRunConfig) -> Result<MgRes
     let mut mcols = vec!["avg_error".to_owned()];
     mcols.extend((1..=n).map(|i| format!("dev_{i}")));
     mcols.push("sharing_error".to_owned());
-    let mut scols: Vec<String> = Vec::with_capacity(4 * n);
-    for name in ["theta", "rho_hat", "w", "gamma_hat"] {
+    let mut scols: Vec<String> = Vec::with_capacity(6 * n);
+    for name in ["theta", "rho_hat", "w", "gamma_hat", "gamma_a", "gamma_ol"] {
         scols.extend((1..=n).map(|i| format!("{name}_{i}")));
     }
     let channels = [
-        ChannelSpec::new("microgrid", cols),
-        ChannelSpec::new("measures", mcols),
-        ChannelSpec::new("secondary", scols),
+        ChannelSpec::new(MG_TRAJECTORY, cols),
+        ChannelSpec::new(MG_METRICS, mcols),
+        ChannelSpec::new(MG_SECONDARY, scols),
     ];
+    let method = Method::Rosenbrock(scn.integrator.scheme);
+    let meta = RunMeta::new(
+        &scn.file,
+        &scn.source,
+        method.name(),
+        scn.integrator.rtol,
+        scn.integrator.atol,
+    );
     let mut memory = MemoryRecorder::new();
     memory.start(&channels)?;
     let mut disk: Vec<Box<dyn Recorder>> = Vec::new();
@@ -710,12 +768,16 @@ pub fn run_microgrid(scn: &MicrogridScenario, cfg: &MgRunConfig) -> Result<MgRes
         })?;
         // trajectory/metrics CSV and run.mcap from one formatting pass, written on a
         // background thread so the integration does not wait for the disk.
-        disk.push(Box::new(CsvMcapRecorder::new(dir).background(true)));
+        disk.push(Box::new(
+            CsvMcapRecorder::new(dir)
+                .background(true)
+                .mcap_extras(McapExtras::of_run(DataKind::Microgrid, &meta, &scn.source)),
+        ));
+        atomic_write(dir.join("scenario.toml"), scn.source.as_bytes())?;
     }
     for d in &mut disk {
         d.start(&channels)?;
     }
-    let method = Method::Rosenbrock(scn.integrator.scheme);
     let y0 = sys.initial_state()?;
     let mut meter = MgMeter {
         n,
@@ -729,7 +791,7 @@ pub fn run_microgrid(scn: &MicrogridScenario, cfg: &MgRunConfig) -> Result<MgRes
         proposed: cfg.controller == MgController::Proposed,
         row: vec![0.0; 3 * n],
         mrow: vec![0.0; n + 2],
-        srow: vec![0.0; 4 * n],
+        srow: vec![0.0; 6 * n],
         ri: vec![0.0; n],
         memory,
         disk,
@@ -746,7 +808,7 @@ pub fn run_microgrid(scn: &MicrogridScenario, cfg: &MgRunConfig) -> Result<MgRes
     };
     let mut progress = cfg
         .progress
-        .then(|| ProgressProbe(Progress::new("microgrid", t_end), 0.0));
+        .then(|| ProgressProbe(Progress::new(format!("microgrid {}", cfg.controller.as_str()), t_end), 0.0));
     let outcome = {
         let mut probes: Vec<&mut dyn Probe<SecondaryLoop>> = vec![&mut meter];
         if let Some(p) = progress.as_mut() {
@@ -787,13 +849,13 @@ pub fn run_microgrid(scn: &MicrogridScenario, cfg: &MgRunConfig) -> Result<MgRes
         d.finish()?;
     }
     let last = memory
-        .channel("microgrid")
+        .channel(MG_TRAJECTORY)
         .and_then(|c| c.row(c.len().wrapping_sub(1)));
     let (final_bus_voltages, final_currents) = last.map_or((vec![], vec![]), |(_, r)| {
         (r[..n].to_vec(), r[n..2 * n].to_vec())
     });
     let final_sharing_error = memory
-        .channel("measures")
+        .channel(MG_METRICS)
         .and_then(|c| c.column("sharing_error").and_then(|s| s.last().copied()))
         .unwrap_or(f64::NAN);
     let summary = MgSummary {
@@ -816,6 +878,8 @@ pub fn run_microgrid(scn: &MicrogridScenario, cfg: &MgRunConfig) -> Result<MgRes
         final_sharing_error,
         final_bus_voltages,
         final_currents,
+        meta,
+        units: units_block(DataKind::Microgrid, &channels, MG_SUMMARY_UNITS),
     };
     if let Some(dir) = &cfg.out_dir {
         let v = serde_json::to_value(&summary).map_err(|e| SimError::Io {
@@ -847,7 +911,7 @@ struct MgMeter {
 }
 
 impl Probe<SecondaryLoop> for MgMeter {
-    fn record(&mut self, _model: &SecondaryLoop, t: f64, ys: &[f64]) -> Result<Control, SimError> {
+    fn record(&mut self, model: &SecondaryLoop, t: f64, ys: &[f64]) -> Result<Control, SimError> {
         let n = self.n;
         let (row, mrow, srow, ri) = (&mut self.row, &mut self.mrow, &mut self.srow, &mut self.ri);
         for i in 0..n {
@@ -879,6 +943,10 @@ impl Probe<SecondaryLoop> for MgMeter {
             } else {
                 0.0
             };
+            // The true attacks at t itself (after a switch at a switching time).
+            let (ga, gol) = model.attack_values(i, t);
+            srow[4 * n + i] = ga;
+            srow[5 * n + i] = gol;
         }
         for (ch, vals) in [(0, &*row), (1, &*mrow), (2, &*srow)] {
             self.memory.record(ch, t, vals)?;
@@ -1190,6 +1258,7 @@ impl MicrogridScenario {
         Ok(Self {
             name: raw.name.unwrap_or_else(|| "microgrid".to_owned()),
             file: file.to_owned(),
+            source: src.to_owned(),
             spec,
             secondary,
             attacks,

@@ -29,7 +29,8 @@ use crate::hull::HullProjector;
 use crate::integrate::{Method, RosenbrockScheme, Stats};
 use crate::metrics::containment_error_output;
 use crate::record::{
-    ChannelSpec, CsvMcapRecorder, MemoryRecorder, Progress, Recorder, write_json_atomic,
+    ChannelSpec, CsvMcapRecorder, DataKind, McapExtras, MemoryRecorder, Progress, Recorder,
+    RunMeta, units_block, write_json_atomic,
 };
 use crate::scenario::{IntegratorMethod, Protocol, Scenario};
 
@@ -92,6 +93,8 @@ pub use crate::driver::RunStatus;
 /// Maximum distance and error over a time window.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct PhaseSummary {
+    /// What the window is (`"before the attacks, t ∈ [0, 8] s"`, `"whole run"`).
+    pub name: String,
     /// Window start.
     pub t0: f64,
     /// Window end.
@@ -140,12 +143,18 @@ pub struct Summary {
     pub wall_time_s: f64,
     /// Per-phase maxima (the scenario's phases, plus the whole run).
     pub phases: Vec<PhaseSummary>,
-    /// dist(yᵢ, Co{±y_r}) at the last recorded time, per follower.
+    /// dist(yᵢ, Co{±y_r}) at the last recorded time, per follower (in
+    /// `summary.json`: `{"followers": [1, …], "values": [...]}`).
+    #[serde(serialize_with = "crate::record::serialize_labelled_followers")]
     pub final_dist: Vec<f64>,
     /// Assumption checks that failed but were overridden with
     /// `--allow-failed-checks` (absent when every check held).
     #[serde(skip_serializing_if = "Vec::is_empty")]
     pub failed_checks: Vec<String>,
+    /// What produced the run (also the MCAP file's metadata record).
+    pub meta: RunMeta,
+    /// Units of every recorded column and of the summary's quantities.
+    pub units: serde_json::Value,
 }
 
 /// The result of a run.
@@ -233,6 +242,10 @@ struct Meter {
     leaders_sent: Vec<f64>,
     followers_sent: Vec<f64>,
     u: Vec<f64>,
+    /// γᵃᵢ, γᴼᴸᵢ and γ̂ᵢ of one follower (recorded in the trajectory).
+    gamma_a: Vec<f64>,
+    gamma_ol: Vec<f64>,
+    gamma_hat: Vec<f64>,
     metrics_row: Vec<f64>,
     traj_row: Vec<f64>,
     trajectory: bool,
@@ -259,6 +272,9 @@ impl Meter {
             leaders_sent: vec![0.0; m * l],
             followers_sent: vec![0.0; n * l],
             u: vec![0.0; max_m],
+            gamma_a: vec![0.0; max_m],
+            gamma_ol: vec![0.0; l],
+            gamma_hat: vec![0.0; max_m],
             metrics_row: vec![0.0; 2 * n],
             traj_row: Vec::new(),
             trajectory,
@@ -330,6 +346,15 @@ impl Meter {
                 c.push(format!("sent_zeta_{}_{}", i + 1, k + 1));
             }
         }
+        // The attacks and the compensator's estimate (crate::record::units).
+        for (prefix, per) in [("gamma_a", false), ("gamma_ol", true), ("gamma_hat", false)] {
+            for i in 0..n {
+                let dim = if per { self.l } else { model.n_inputs(i) };
+                for k in 0..dim {
+                    c.push(format!("{prefix}_{}_{}", i + 1, k + 1));
+                }
+            }
+        }
         c
     }
 
@@ -389,6 +414,21 @@ impl Meter {
             }
             push(row, &self.leaders_sent);
             push(row, &self.followers_sent);
+            for i in 0..n {
+                let mi = model.n_inputs(i);
+                model.attack_values(i, t, &mut self.gamma_a[..mi], &mut self.gamma_ol);
+                push(row, &self.gamma_a[..mi]);
+            }
+            for i in 0..n {
+                let mi = model.n_inputs(i);
+                model.attack_values(i, t, &mut self.gamma_a[..mi], &mut self.gamma_ol);
+                push(row, &self.gamma_ol);
+            }
+            for i in 0..n {
+                let mi = model.n_inputs(i);
+                model.compensation_of(i, t, y, &mut self.gamma_hat[..mi])?;
+                push(row, &self.gamma_hat[..mi]);
+            }
         }
         Ok(())
     }
@@ -503,7 +543,9 @@ pub fn simulation(scenario: &Scenario, model: ClosedLoop, cfg: &RunConfig) -> Si
     if cfg.warn {
         stall = stall.on_warning(|m| eprintln!("warning: {m}"));
     }
-    sim.stall(stall).failed_checks(cfg.failed_checks.clone())
+    sim.stall(stall)
+        .failed_checks(cfg.failed_checks.clone())
+        .source(&scenario.source)
 }
 
 /// One simulation of a closed loop, however it was built (a scenario file,
@@ -545,6 +587,7 @@ pub struct Simulation {
     precision: Option<PrecisionProbe>,
     extra: Vec<Box<dyn Probe<ClosedLoop> + Send>>,
     failed_checks: Vec<String>,
+    source: String,
 }
 
 impl std::fmt::Debug for Simulation {
@@ -590,6 +633,7 @@ impl Simulation {
             precision: Some(PrecisionProbe::default()),
             extra: Vec::new(),
             failed_checks: Vec::new(),
+            source: String::new(),
         }
     }
 
@@ -727,6 +771,14 @@ impl Simulation {
         self
     }
 
+    /// The scenario text the model was built from: its SHA-256 goes into the
+    /// summary's `meta`, the text into `scenario.toml` and the MCAP file.
+    #[must_use]
+    pub fn source(mut self, text: &str) -> Simulation {
+        text.clone_into(&mut self.source);
+        self
+    }
+
     /// Assumption checks that failed and were overridden, for the summary.
     #[must_use]
     pub fn failed_checks(mut self, failed: Vec<String>) -> Simulation {
@@ -768,6 +820,7 @@ impl Simulation {
             precision,
             mut extra,
             failed_checks,
+            source,
         } = self;
         if !(t_end.is_finite() && t_end > t0) {
             return Err(SimError::InvalidTime {
@@ -807,6 +860,7 @@ impl Simulation {
             channels.push(ChannelSpec::new("trajectory", meter.trajectory_columns()));
         }
         check_output_size(out_dir.as_deref(), &channels, t_end - t0, dt)?;
+        let meta = RunMeta::new(&file, &source, method.name(), rtol, atol);
         meter.memory.start(&channels)?;
         if let Some(dir) = &out_dir {
             std::fs::create_dir_all(dir).map_err(|e| SimError::Io {
@@ -815,7 +869,12 @@ impl Simulation {
             })?;
             // trajectory/metrics CSV and run.mcap from one formatting pass, written on a
             // background thread so the integration does not wait for the disk.
-            let mut disk = CsvMcapRecorder::new(dir).background(true);
+            let mut disk = CsvMcapRecorder::new(dir)
+                .background(true)
+                .mcap_extras(McapExtras::of_run(DataKind::Paper, &meta, &source));
+            if !source.is_empty() {
+                crate::record::atomic_write(dir.join("scenario.toml"), source.as_bytes())?;
+            }
             disk.start(&channels)?;
             meter.disk = Some(Box::new(disk));
         }
@@ -884,11 +943,12 @@ impl Simulation {
             d.finish()?;
         }
 
+        let onset = ClosedLoop::next_breakpoint(&model, -f64::MAX);
         let mut phases: Vec<PhaseSummary> = phases
             .iter()
-            .map(|&[p0, p1]| phase(&memory, p0, p1))
+            .map(|&[p0, p1]| phase(&memory, phase_name(p0, p1, onset), p0, p1))
             .collect();
-        phases.push(phase(&memory, t0, t_end));
+        phases.push(phase(&memory, "whole run".to_owned(), t0, t_end));
         let final_dist = memory
             .channel("metrics")
             .map(|ch| {
@@ -918,6 +978,8 @@ impl Simulation {
             phases,
             final_dist,
             failed_checks,
+            meta,
+            units: units_block(DataKind::Paper, &channels, SUMMARY_UNITS),
         };
         if let Some(dir) = &out_dir {
             write_summary(dir, &summary)?;
@@ -979,10 +1041,34 @@ impl<M> Probe<M> for ProgressProbe {
     }
 }
 
-fn phase(memory: &MemoryRecorder, t0: f64, t1: f64) -> PhaseSummary {
+/// Units of the quantities of `summary.json` (the `units.quantities` block).
+const SUMMARY_UNITS: &[(&str, &str)] = &[
+    ("t_end", "s"),
+    ("t_reached", "s"),
+    ("wall_time_s", "s"),
+    ("phases.t0", "s"),
+    ("phases.t1", "s"),
+    ("phases.max_dist", "1"),
+    ("phases.max_esy_norm", "1"),
+    ("final_dist.values", "1"),
+];
+
+/// A phase's name from its window and the first attack onset.
+fn phase_name(t0: f64, t1: f64, onset: Option<f64>) -> String {
+    let span = format!("t ∈ [{t0}, {t1}] s");
+    match onset {
+        Some(o) if t1 <= o => format!("before the attacks, {span}"),
+        Some(o) if t0 >= o => format!("under attack, {span}"),
+        Some(_) => format!("across the attack onset, {span}"),
+        None => span,
+    }
+}
+
+fn phase(memory: &MemoryRecorder, name: String, t0: f64, t1: f64) -> PhaseSummary {
     let (max_dist, rows) = window_max(memory, "dist_", t0, t1);
     let (max_esy_norm, _) = window_max(memory, "esy_norm_", t0, t1);
     PhaseSummary {
+        name,
         t0,
         t1,
         rows,
