@@ -236,17 +236,20 @@ fn verify_without_a_manifest_is_invalid_input() {
 
 #[cfg(unix)]
 #[test]
-#[ignore = "needs per-step stop check of the run driver"]
 fn sigint_during_a_stall_stops_within_100_ms() {
-    // An RK4 step of 1e-9 with a record interval of 0.01: 10⁷ steps between
-    // two record points, so a stop polled only at record points is not
-    // seen for minutes.
+    // An RK4 step of 1e-6 with a record interval of 10 s: 10⁷ steps between
+    // two record points, so a stop polled only at record points (as before
+    // the run driver checked it after every step) is not seen for many
+    // seconds. (A step of 1e-9 is now refused up front: it cannot reach
+    // t_end within the step budget.)
     let d = tmp("stall");
-    let src = PAPER_TOML.replacen(
-        "method = \"rosenbrock\"",
-        "method = \"rk4\"\nstep = 1e-9",
-        1,
-    );
+    let src = PAPER_TOML
+        .replacen(
+            "method = \"rosenbrock\"",
+            "method = \"rk4\"\nstep = 1e-6",
+            1,
+        )
+        .replacen("record_interval = 0.01", "record_interval = 10.0", 1);
     let f = d.join("stall.toml");
     std::fs::write(&f, src).unwrap();
     let out = d.join("out");
