@@ -395,8 +395,8 @@ impl SignedDigraph {
     /// Never fails: every outcome is reported. Cost O(M·N³) time and O(N²)
     /// memory (dense): for large N use the sparse
     /// [`SignedDigraph::m_matrix_certificate`].
-///
-/// # Example
+    ///
+    /// # Example
     /// ```
     /// use paboc_graph::SignedDigraph;
     ///

@@ -806,9 +806,12 @@ pub fn run_microgrid(scn: &MicrogridScenario, cfg: &MgRunConfig) -> Result<MgRes
         record_interval: dt,
         blow_up: f64::INFINITY,
     };
-    let mut progress = cfg
-        .progress
-        .then(|| ProgressProbe(Progress::new(format!("microgrid {}", cfg.controller.as_str()), t_end), 0.0));
+    let mut progress = cfg.progress.then(|| {
+        ProgressProbe(
+            Progress::new(format!("microgrid {}", cfg.controller.as_str()), t_end),
+            0.0,
+        )
+    });
     let outcome = {
         let mut probes: Vec<&mut dyn Probe<SecondaryLoop>> = vec![&mut meter];
         if let Some(p) = progress.as_mut() {
