@@ -438,7 +438,7 @@ pub fn solve_care(
             (
                 mu,
                 if hnorm > 0.0 {
-                    mu.re.abs() / hnorm
+                    mu.re.abs() / (mu.norm() + 1e3 * f64::EPSILON * hnorm)
                 } else {
                     0.0
                 },
