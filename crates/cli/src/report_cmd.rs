@@ -62,14 +62,19 @@ fn runs_of(dir: &Path) -> Result<Vec<(PathBuf, RunEntry)>> {
             |n| n.to_string_lossy().into_owned(),
         )
     };
+    // A compare directory's own summary.json is its manifest (no
+    // `integrator` block): its runs are the subdirectories.
     if top.is_file() {
-        return Ok(vec![(
-            dir.to_path_buf(),
-            RunEntry {
-                label: name(dir),
-                summary: read_json(&top)?,
-            },
-        )]);
+        let summary = read_json(&top)?;
+        if summary.get("integrator").is_some() {
+            return Ok(vec![(
+                dir.to_path_buf(),
+                RunEntry {
+                    label: name(dir),
+                    summary,
+                },
+            )]);
+        }
     }
     let mut subs: Vec<PathBuf> = std::fs::read_dir(dir)
         .with_context(|| format!("reading {}", dir.display()))?

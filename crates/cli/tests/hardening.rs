@@ -257,11 +257,23 @@ fn exp_theta_overflow_stops_with_a_clear_message() {
         )],
     );
     let out = d.join("out");
-    let t = run_ok(&f, &out);
-    assert!(t.contains("stopped"), "{t}");
+    // The precision horizon is reached first (|γ| ≈ 7e12 at t ≈ 3.8 s, where
+    // ε·|γ| passes 10⁻³ of the hull): the run stops there, named, exit 1,
+    // before exp(ϑ) overflows.
+    let o = paboc()
+        .arg("run")
+        .arg(&f)
+        .arg("--no-figures")
+        .arg("--out")
+        .arg(&out)
+        .output()
+        .expect("runs");
+    let t = text(&o);
+    assert_eq!(o.status.code(), Some(1), "{t}");
+    assert!(t.contains("precision lost"), "{t}");
     let s = summary(&out);
     let kind = s["status"]["kind"].as_str().expect("kind").to_owned();
-    assert_ne!(kind, "completed", "{s}");
+    assert_eq!(kind, "precision_lost", "{s}");
     let (_, rows) = parse_csv(&out.join("metrics.csv"));
     let t_reached = assert_complete(&out, &rows, 0.01);
     assert!(t_reached < 20.0, "{t_reached}");

@@ -168,14 +168,14 @@ impl MMatrixCertificate {
             out.push("ΣΦ̄ ≠ Q(ΣΦʳ)Q".to_owned());
         }
         for l in &self.leaders {
-            if let Some(c) = &l.certificate {
-                if !c.certifies() {
-                    out.push(format!(
-                        "leader {}: every follower is reachable but Φ̄ is not certified nonsingular (min xᵢ {:.3e})",
-                        l.label,
-                        c.min_x.unwrap_or(f64::NAN)
-                    ));
-                }
+            if let Some(c) = &l.certificate
+                && !c.certifies()
+            {
+                out.push(format!(
+                    "leader {}: every follower is reachable but Φ̄ is not certified nonsingular (min xᵢ {:.3e})",
+                    l.label,
+                    c.min_x.unwrap_or(f64::NAN)
+                ));
             }
         }
         out

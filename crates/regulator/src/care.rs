@@ -7,10 +7,9 @@ use serde::Serialize;
 
 use crate::RegulatorError;
 use crate::checks::{
-    STABILITY_RTOL, check_nonempty, check_shape, check_square, check_stabilizable,
-    eigenvalues_desc, symmetrized,
+    check_nonempty, check_shape, check_square, check_stabilizable, eigenvalues_desc, symmetrized,
 };
-use crate::scaling::{pow2_near, spectral_radius, symplectic_balance};
+use crate::scaling::{pow2_near, symplectic_balance};
 
 /// Largest number of matrix-sign-function iterations before
 /// [`RegulatorError::NoConvergence`].
@@ -520,11 +519,13 @@ pub fn solve_care(
 
     let (mut res, mut rel) = residual(a, &w, &q, &p);
     let mut newton_iterations = 0;
-    let thresh = |ev: &[nalgebra::Complex<f64>]| -STABILITY_RTOL * spectral_radius(ev);
     while rel > NEWTON_TARGET && newton_iterations < MAX_NEWTON_ITERATIONS {
         let ak = a - w.tr_mul(&(&w * &p));
         let (x, max_re) = lyapunov(&ak, &(-&res)).map_err(blame)?;
-        if max_re >= -STABILITY_RTOL * ak.norm() {
+        // Rounding level: an iterate is stabilizing unless an eigenvalue is
+        // within 100 ε ‖A_k‖ of the axis (a relative-to-spectral-radius test
+        // would reject stiff loops such as eig = {−1e10, −1}).
+        if max_re >= -100.0 * f64::EPSILON * ak.norm() {
             return Err(blame(RegulatorError::NoConvergence {
                 method: "Newton-Kleinman (iterate not stabilizing)",
                 iterations: newton_iterations,
@@ -545,7 +546,8 @@ pub fn solve_care(
     let acl = a - w.tr_mul(&(&w * &p));
     let ev = eigenvalues_desc(&acl);
     let worst = ev.first().copied().unwrap_or_default();
-    if worst.re.is_nan() || worst.re >= thresh(&ev) {
+    if let Some(bad) = crate::checks::first_not_stable(&ev, acl.norm()) {
+        let worst = bad;
         return Err(blame(RegulatorError::NotStabilizing {
             what: "A - BU^-1B^T P",
             re: worst.re,

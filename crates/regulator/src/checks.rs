@@ -595,18 +595,18 @@ pub fn rank_condition_margin(
                 sigma_min,
             });
         }
-        if sigma_min < 1e-3 {
-            if let Some(zero) = locate_zero(a, b, c, l, &rs, &cs, scale) {
-                let distance = (zero - l).norm();
-                if distance <= NEAR_ZERO_RTOL * scale {
-                    near.push(NearTransmissionZero {
-                        eigenvalue: (l.re, l.im),
-                        zero: (zero.re, zero.im),
-                        distance,
-                        relative_distance: distance / scale,
-                        tolerance: NEAR_ZERO_RTOL,
-                    });
-                }
+        if sigma_min < 1e-3
+            && let Some(zero) = locate_zero(a, b, c, l, &rs, &cs, scale)
+        {
+            let distance = (zero - l).norm();
+            if distance <= NEAR_ZERO_RTOL * scale {
+                near.push(NearTransmissionZero {
+                    eigenvalue: (l.re, l.im),
+                    zero: (zero.re, zero.im),
+                    distance,
+                    relative_distance: distance / scale,
+                    tolerance: NEAR_ZERO_RTOL,
+                });
             }
         }
     }
@@ -625,4 +625,18 @@ pub fn check_rank_condition(
     s: &DMatrix<f64>,
 ) -> Result<(), RegulatorError> {
     rank_condition_margin(a, b, c, s).map(|_| ())
+}
+
+/// The first eigenvalue of `ev` that is not stable: Re λ ≥ −[`STABILITY_RTOL`]·|λ|
+/// − 100 ε·`scale` (`scale`: a norm of the matrix), or NaN. Relative to each
+/// eigenvalue's own magnitude, so a stiff stable spectrum such as
+/// {−1e10, −1} passes on every scaling.
+pub(crate) fn first_not_stable(
+    ev: &[nalgebra::Complex<f64>],
+    scale: f64,
+) -> Option<nalgebra::Complex<f64>> {
+    let eps_abs = 100.0 * f64::EPSILON * scale;
+    ev.iter()
+        .copied()
+        .find(|l| l.re.is_nan() || l.re >= -(STABILITY_RTOL * l.norm()) - eps_abs)
 }

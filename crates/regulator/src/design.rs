@@ -4,10 +4,9 @@ use nalgebra::DMatrix;
 use serde::{Serialize, Serializer};
 
 use crate::checks::{
-    NearTransmissionZero, STABILITY_RTOL, check_nonempty, check_shape, check_square,
-    eigenvalues_desc,
+    NearTransmissionZero, check_nonempty, check_shape, check_square, eigenvalues_desc,
 };
-use crate::scaling::{sci, sci_c, spectral_radius};
+use crate::scaling::{sci, sci_c};
 use crate::{
     RegulatorError, check_detectable, check_stabilizable, solve_care, solve_regulator_equations,
 };
@@ -156,9 +155,11 @@ pub fn design_follower(
     })?;
     let k = -chol.solve(&(b.transpose() * &care.p));
     let h = &reg.gamma - &k * &reg.pi;
-    let ev = eigenvalues_desc(&(a + b * &k));
+    let acl = a + b * &k;
+    let ev = eigenvalues_desc(&acl);
     let worst = ev.first().copied().unwrap_or_default();
-    if worst.re.is_nan() || worst.re >= -STABILITY_RTOL * spectral_radius(&ev) {
+    if let Some(bad) = crate::checks::first_not_stable(&ev, acl.norm()) {
+        let worst = bad;
         return Err(RegulatorError::NotStabilizing {
             what: "A + BK",
             re: worst.re,

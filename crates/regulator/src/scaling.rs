@@ -155,11 +155,6 @@ pub(crate) fn symplectic_balance(h: &DMatrix<f64>) -> Vec<f64> {
         .collect()
 }
 
-/// Spectral radius from a list of eigenvalues.
-pub(crate) fn spectral_radius(ev: &[Complex<f64>]) -> f64 {
-    ev.iter().map(|l| l.norm()).fold(0.0, f64::max)
-}
-
 /// A real number in compact scientific form (`1.23e-7`, `-4.5e3`, `0`).
 pub(crate) fn sci(x: f64) -> String {
     if x == 0.0 {

@@ -165,7 +165,10 @@ pub fn network(protocol: Protocol) -> Result<ClosedLoop, Box<dyn std::error::Err
                 )
                 .alpha(f.alpha)
                 .c(f.c_gain)
-                .beta_min(paper.beta_min)
+                // A boundary layer of at least 0.01: with the literal
+                // compensator (β_min = 0) the modulated attack drives the law
+                // into a stiff sliding mode that the stall probe stops.
+                .beta_min(paper.beta_min.max(0.01))
                 .build()?;
                 let f = if custom {
                     Follower::new(tanks.clone(), observer, controller)

@@ -19,6 +19,8 @@
 //! References: the paper (Wang, Rajabinezhad, Zhang, Zuo), Definition 5,
 //! Assumption 6, Theorems 1–2.
 
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
 
 use paboc_regulator::FollowerDesign;

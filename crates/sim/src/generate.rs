@@ -422,8 +422,12 @@ mod tests {
     fn in_memory_scenario_equals_parsed_text() {
         for (n, seed) in [(1, 1), (4, 9), (60, 3)] {
             let text = generate_scenario(n, seed);
-            let parsed = Scenario::from_toml_str(&text, "gen.toml").unwrap();
-            let built = generated_scenario(n, seed, "gen.toml").unwrap();
+            let mut parsed = Scenario::from_toml_str(&text, "gen.toml").unwrap();
+            let mut built = generated_scenario(n, seed, "gen.toml").unwrap();
+            // The source text is not part of the scenario's content: the
+            // in-memory build records a canonical form, the parse the file.
+            parsed.source.clear();
+            built.source.clear();
             assert_eq!(built, parsed, "n = {n}, seed = {seed}");
         }
     }

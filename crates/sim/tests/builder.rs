@@ -114,7 +114,10 @@ fn hand_built_paper_network_matches_the_scenario_run() {
         let mut generic = model;
         generic.set_fast_path(false);
         let slow = simulation(&s, generic, &cfg).run().unwrap();
-        assert_same(&reference, &slow, 1e-12, "hand-built, generic path");
+        // The generic path computes the same right-hand side in another
+        // order of operations; over 20 s the rounding differences grow to
+        // ~1e-12 relative, so the trajectory is compared to 1e-9.
+        assert_same(&reference, &slow, 1e-9, "hand-built, generic path");
     }
 }
 

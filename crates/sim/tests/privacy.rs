@@ -55,7 +55,7 @@ fn mask_kinds_parse_and_bad_fields_are_named() {
     let e = parse_err("[masks]\nkind = \"multi-exp\"\nkey = 1\nrate_min = 0.5\nrate_max = 0.1\n");
     assert_eq!(e.field, "masks.rate_max");
     // The embedded paper scenario is kind `paper` with its two masks.
-    let p = Scenario::paper().expect("paper");
+    let p = Scenario::paper();
     assert_eq!(p.masking.kind, MaskKind::Paper);
     assert!(p.agent_masks().expect("ok").is_none());
 }
@@ -160,7 +160,7 @@ fn model_fit_recovers_x0_under_multi_exp_when_terms_are_known() {
 /// forward model recovers ζ_j(0) to < 1e-2).
 #[test]
 fn study_is_reproducible_on_a_short_horizon() {
-    let s = Scenario::paper().expect("paper");
+    let s = Scenario::paper();
     let designs = paboc_sim::design::design_all(&s).expect("designs");
     let cfg = StudyConfig {
         kinds: vec!["none".into(), "paper-secret".into(), "dp-laplace".into()],

@@ -591,7 +591,7 @@ mod tests {
     /// ρ + 2√(ρ ln 1/δ) with ρ = Σ α²e^{2λnΔ}/(2b₀²).
     #[test]
     fn dp_budget_matches_the_closed_form_for_a_static_exosystem() {
-        let mut s = Scenario::paper().expect("paper");
+        let mut s = Scenario::paper();
         s.s = DMatrix::zeros(2, 2);
         let t_end = 1.0;
         for dist in [
@@ -629,7 +629,7 @@ mod tests {
 
     #[test]
     fn unknown_kind_is_a_typed_error() {
-        let s = Scenario::paper().expect("paper");
+        let s = Scenario::paper();
         assert!(matches!(
             with_mask_kind(&s, "rot13", 1),
             Err(SimError::Study { .. })

@@ -64,7 +64,8 @@ fn unknown_key_is_rejected_with_line_and_field() {
     let src = paper_with("alpha = 1.0 ", "alpha = 1.0\nalhpa = 2.0 ");
     let e = err_of(&src);
     assert_eq!(e.file, "test.toml");
-    assert_eq!(e.field, "alhpa");
+    // The field path of the unknown key (integrity work: paths, not bare names).
+    assert_eq!(e.field, "gains.alhpa");
     let line = src
         .lines()
         .position(|l| l.starts_with("alhpa"))
