@@ -272,7 +272,7 @@ struct Grid {
 impl Grid {
     fn new(t0: f64, dt: f64) -> Grid {
         let inv = 1.0 / dt;
-        let per_unit = (inv >= 1.0 && inv < 1e9 && (inv - inv.round()).abs() <= 1e-9 * inv)
+        let per_unit = ((1.0..1e9).contains(&inv) && (inv - inv.round()).abs() <= 1e-9 * inv)
             .then(|| inv.round());
         Grid { t0, dt, per_unit }
     }

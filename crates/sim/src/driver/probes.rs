@@ -6,6 +6,11 @@ use super::{Control, Probe, RunStatus, StepInfo};
 use crate::SimError;
 use crate::closed_loop::ClosedLoop;
 
+/// What to change when a run crawls at time t.
+type HintFn = Box<dyn Fn(f64) -> String + Send>;
+/// Where a crawl warning goes.
+type WarnFn = Box<dyn FnMut(&str) + Send>;
+
 /// Stops a run that crawls: every `window` of wall time it measures the
 /// simulated time advanced per wall second; below `floor` the run ends with
 /// [`RunStatus::Stalled`]. Before that, when the mean step falls below
@@ -18,8 +23,8 @@ use crate::closed_loop::ClosedLoop;
 pub struct StallProbe {
     floor: Option<f64>,
     window: Duration,
-    hint: Option<Box<dyn Fn(f64) -> String + Send>>,
-    warn: Option<Box<dyn FnMut(&str) + Send>>,
+    hint: Option<HintFn>,
+    warn: Option<WarnFn>,
     warned: bool,
     last: Option<(Duration, f64, u64)>,
 }

@@ -210,6 +210,84 @@ pub fn envelope_figure(
     Ok(stem)
 }
 
+/// Floor of the privacy-study figure's log axis (errors at round-off level
+/// are drawn here).
+pub const PRIVACY_FLOOR: f64 = 1e-12;
+
+/// Writes `privacy_study.{svg,png}` into `dir`: per mask kind (colour), the
+/// worst leader error of the model-fitting eavesdropper at the study's
+/// windows (markers) and of the naive estimate e^{−ST}h(T) at every recorded
+/// T (dashed), log scale, floored at [`PRIVACY_FLOOR`]. Returns the stem.
+///
+/// # Errors
+/// A figure that cannot be written.
+pub fn privacy_study_figure(
+    report: &crate::eavesdrop::study::StudyReport,
+    dir: &Path,
+) -> Result<PathBuf, SimError> {
+    let floor = |v: f64| {
+        if v.is_finite() {
+            v.max(PRIVACY_FLOOR)
+        } else {
+            1e3
+        }
+    };
+    #[allow(
+        clippy::type_complexity,
+        reason = "one row per mask: name and four series, local"
+    )]
+    let data: Vec<(String, Vec<f64>, Vec<f64>, Vec<f64>, Vec<f64>)> = report
+        .runs
+        .iter()
+        .map(|r| {
+            let (t, e) = &r.leader_naive;
+            // Thin the naive series to ≤ 400 points (the figure's resolution).
+            let stride = t.len().div_ceil(400).max(1);
+            let nt: Vec<f64> = t.iter().step_by(stride).copied().collect();
+            let ne: Vec<f64> = e.iter().step_by(stride).map(|v| floor(*v)).collect();
+            let ft: Vec<f64> = r.leader_fit.iter().map(|w| w.0).collect();
+            let fe: Vec<f64> = r.leader_fit.iter().map(|w| floor(w.1)).collect();
+            (r.mask.clone(), nt, ne, ft, fe)
+        })
+        .collect();
+    let mut chart = LineChart::new(
+        "Leaders' x_r(0) under each mask: naive and model-fitting eavesdropper",
+        "observation window T (s)",
+        "relative error of x̂_r(0) (worst leader)",
+    )
+    .y_scale(YScale::Log)
+    .x_window(EAVESDROP_MIN_WINDOW, report.config.horizon);
+    let shapes = [
+        MarkerShape::Circle,
+        MarkerShape::Square,
+        MarkerShape::Triangle,
+        MarkerShape::Diamond,
+    ];
+    for (k, (mask, nt, ne, ft, fe)) in data.iter().enumerate() {
+        chart = chart
+            .styled(
+                format!("{mask}: naive"),
+                nt,
+                ne,
+                Stroke::new(colour(k)).dash(crate::record::figure::Dash::Dashed),
+            )
+            .with_points(
+                format!("{mask}: model fit"),
+                ft,
+                fe,
+                Stroke::new(colour(k)),
+                shapes[k % shapes.len()],
+            );
+    }
+    chart = chart.note(format!(
+        "Errors below {PRIVACY_FLOOR:e} (round-off) are drawn at {PRIVACY_FLOOR:e}; a failed fit at 10³. \
+         Key and seeds as in docs/privacy.md."
+    ));
+    let stem = dir.join("privacy_study");
+    line_chart(&stem, &chart)?;
+    Ok(stem)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -262,78 +340,4 @@ mod tests {
         assert_eq!(plain_math("no markup"), "no markup");
         assert_eq!(plain_math("x_re^{2}"), "x_re^{2}");
     }
-}
-
-/// Floor of the privacy-study figure's log axis (errors at round-off level
-/// are drawn here).
-pub const PRIVACY_FLOOR: f64 = 1e-12;
-
-/// Writes `privacy_study.{svg,png}` into `dir`: per mask kind (colour), the
-/// worst leader error of the model-fitting eavesdropper at the study's
-/// windows (markers) and of the naive estimate e^{−ST}h(T) at every recorded
-/// T (dashed), log scale, floored at [`PRIVACY_FLOOR`]. Returns the stem.
-///
-/// # Errors
-/// A figure that cannot be written.
-pub fn privacy_study_figure(
-    report: &crate::eavesdrop::study::StudyReport,
-    dir: &Path,
-) -> Result<PathBuf, SimError> {
-    let floor = |v: f64| {
-        if v.is_finite() {
-            v.max(PRIVACY_FLOOR)
-        } else {
-            1e3
-        }
-    };
-    let data: Vec<(String, Vec<f64>, Vec<f64>, Vec<f64>, Vec<f64>)> = report
-        .runs
-        .iter()
-        .map(|r| {
-            let (t, e) = &r.leader_naive;
-            // Thin the naive series to ≤ 400 points (the figure's resolution).
-            let stride = t.len().div_ceil(400).max(1);
-            let nt: Vec<f64> = t.iter().step_by(stride).copied().collect();
-            let ne: Vec<f64> = e.iter().step_by(stride).map(|v| floor(*v)).collect();
-            let ft: Vec<f64> = r.leader_fit.iter().map(|w| w.0).collect();
-            let fe: Vec<f64> = r.leader_fit.iter().map(|w| floor(w.1)).collect();
-            (r.mask.clone(), nt, ne, ft, fe)
-        })
-        .collect();
-    let mut chart = LineChart::new(
-        "Leaders' x_r(0) under each mask: naive and model-fitting eavesdropper",
-        "observation window T (s)",
-        "relative error of x̂_r(0) (worst leader)",
-    )
-    .y_scale(YScale::Log)
-    .x_window(EAVESDROP_MIN_WINDOW, report.config.horizon);
-    let shapes = [
-        MarkerShape::Circle,
-        MarkerShape::Square,
-        MarkerShape::Triangle,
-        MarkerShape::Diamond,
-    ];
-    for (k, (mask, nt, ne, ft, fe)) in data.iter().enumerate() {
-        chart = chart
-            .styled(
-                format!("{mask}: naive"),
-                nt,
-                ne,
-                Stroke::new(colour(k)).dash(crate::record::figure::Dash::Dashed),
-            )
-            .with_points(
-                format!("{mask}: model fit"),
-                ft,
-                fe,
-                Stroke::new(colour(k)),
-                shapes[k % shapes.len()],
-            );
-    }
-    chart = chart.note(format!(
-        "Errors below {PRIVACY_FLOOR:e} (round-off) are drawn at {PRIVACY_FLOOR:e}; a failed fit at 10³. \
-         Key and seeds as in docs/privacy.md."
-    ));
-    let stem = dir.join("privacy_study");
-    line_chart(&stem, &chart)?;
-    Ok(stem)
 }
