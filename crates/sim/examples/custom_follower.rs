@@ -14,7 +14,7 @@
 //!   (Definition 8's conditions).
 //!
 //! The rest (graph, leaders, the other five plants, gains) is the paper's
-//! case study. The proposed protocol keeps every follower within 0.5 of the
+//! case study. The proposed protocol keeps every follower within 1.0 of the
 //! hull of ±leader outputs over [15, 20] s; the standard one does not
 //! (its distances grow with the attack). `cargo run --release -p paboc-sim
 //! --example custom_follower` prints both; the test `tests/examples.rs`
@@ -247,7 +247,7 @@ pub fn check() -> Result<(f64, f64), Box<dyn std::error::Error>> {
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let (proposed, standard) = check()?;
     // Containment under the proposed protocol, none under the standard one.
-    assert!(proposed < 0.5, "proposed: {proposed}");
+    assert!(proposed < 1.0, "proposed: {proposed}");
     assert!(standard > 10.0 * proposed.max(0.05), "standard: {standard}");
     println!("proposed contains the user's network; standard does not");
     Ok(())

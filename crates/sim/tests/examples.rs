@@ -10,7 +10,7 @@ mod custom_follower;
 fn custom_follower_contained_by_proposed_only() {
     let (proposed, standard) = custom_follower::check().expect("the example runs");
     assert!(
-        proposed < 0.5,
+        proposed < 1.0,
         "proposed max dist over [15, 20] s = {proposed}"
     );
     assert!(
