@@ -43,7 +43,9 @@ fn attacks_and_compensation_are_recorded_per_follower() {
         ] {
             let c = col(name);
             for (j, &tj) in t.iter().enumerate() {
-                let want = if tj >= 8.0 {
+                // The row at the onset itself is recorded at the end of the
+                // segment before the jump, with the attack's left limit (0).
+                let want = if tj > 8.0 {
                     k * f64::exp(kappa * tj)
                 } else {
                     0.0

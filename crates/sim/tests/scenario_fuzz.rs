@@ -80,6 +80,9 @@ fn numbers(src: &str) -> Vec<(usize, usize)> {
 
 fn apply(src: &str, m: &Mutation) -> String {
     let lines: Vec<&str> = src.lines().collect();
+    if lines.is_empty() {
+        return src.to_owned();
+    }
     match *m {
         Mutation::DeleteLine(i) => {
             let i = i % lines.len();
@@ -95,6 +98,9 @@ fn apply(src: &str, m: &Mutation) -> String {
         }
         Mutation::ReplaceNumber(i, r) => {
             let nums = numbers(src);
+            if nums.is_empty() {
+                return src.to_owned();
+            }
             let (a, b) = nums[i % nums.len()];
             format!("{}{}{}", &src[..a], REPLACEMENTS[r], &src[b..])
         }
