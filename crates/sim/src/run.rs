@@ -242,10 +242,6 @@ struct Meter {
     leaders_sent: Vec<f64>,
     followers_sent: Vec<f64>,
     u: Vec<f64>,
-    /// γᵃᵢ, γᴼᴸᵢ and γ̂ᵢ of one follower (recorded in the trajectory).
-    gamma_a: Vec<f64>,
-    gamma_ol: Vec<f64>,
-    gamma_hat: Vec<f64>,
     metrics_row: Vec<f64>,
     traj_row: Vec<f64>,
     trajectory: bool,
@@ -272,9 +268,6 @@ impl Meter {
             leaders_sent: vec![0.0; m * l],
             followers_sent: vec![0.0; n * l],
             u: vec![0.0; max_m],
-            gamma_a: vec![0.0; max_m],
-            gamma_ol: vec![0.0; l],
-            gamma_hat: vec![0.0; max_m],
             metrics_row: vec![0.0; 2 * n],
             traj_row: Vec::new(),
             trajectory,
@@ -414,20 +407,20 @@ impl Meter {
             }
             push(row, &self.leaders_sent);
             push(row, &self.followers_sent);
+            // γᵃ (Σ mᵢ columns), γᴼᴸ (N·l) and γ̂ (Σ mᵢ), written in place: one
+            // evaluation of follower i's attacks fills both attack blocks.
+            let m_total: usize = (0..n).map(|i| model.n_inputs(i)).sum();
+            let l = self.l;
+            let (mut ka, mut ko) = (k, k + m_total);
+            let mut kh = ko + n * l;
             for i in 0..n {
                 let mi = model.n_inputs(i);
-                model.attack_values(i, t, &mut self.gamma_a[..mi], &mut self.gamma_ol);
-                push(row, &self.gamma_a[..mi]);
-            }
-            for i in 0..n {
-                let mi = model.n_inputs(i);
-                model.attack_values(i, t, &mut self.gamma_a[..mi], &mut self.gamma_ol);
-                push(row, &self.gamma_ol);
-            }
-            for i in 0..n {
-                let mi = model.n_inputs(i);
-                model.compensation_of(i, t, y, &mut self.gamma_hat[..mi])?;
-                push(row, &self.gamma_hat[..mi]);
+                let (head, tail) = row.split_at_mut(ko);
+                model.attack_values(i, t, &mut head[ka..ka + mi], &mut tail[..l]);
+                model.compensation_of(i, t, y, &mut row[kh..kh + mi])?;
+                ka += mi;
+                ko += l;
+                kh += mi;
             }
         }
         Ok(())
