@@ -9,6 +9,7 @@ use paboc_observer::{FollowerMask, LeaderMask, ResilientObserver, StandardObserv
 use paboc_plant::{Exosystem, LtiFollower};
 use paboc_sim::closed_loop::{ClosedLoop, Follower, Layer, Leader};
 use paboc_sim::design::design_all;
+use paboc_sim::integrate::Method;
 use paboc_sim::run::{RunConfig, RunResult, Simulation, run, simulation};
 use paboc_sim::scenario::{AttackLayer, Protocol, Scenario, attack_signal};
 
@@ -72,22 +73,29 @@ fn by_hand(s: &Scenario, protocol: Protocol) -> ClosedLoop {
     b.build().expect("the paper network builds")
 }
 
-fn assert_same(a: &RunResult, b: &RunResult, tol: f64, what: &str) {
+/// The largest difference between two runs' metrics, relative to
+/// max(1, |value|), and where it is, after checking both have the same rows.
+fn max_difference(a: &RunResult, b: &RunResult, what: &str) -> (f64, String) {
     let (ma, mb) = (
         a.memory.channel("metrics").unwrap(),
         b.memory.channel("metrics").unwrap(),
     );
-    assert_eq!(ma.t.len(), mb.t.len(), "{what}: row counts");
+    assert_eq!(ma.t, mb.t, "{what}: record times");
+    let mut worst = (0.0, String::new());
     for (c, (ca, cb)) in ma.columns.iter().zip(&mb.columns).enumerate() {
         for (k, (x, y)) in ca.iter().zip(cb).enumerate() {
-            let scale = x.abs().max(y.abs()).max(1.0);
-            assert!(
-                (x - y).abs() <= tol * scale,
-                "{what}: column {} row {k}: {x} vs {y}",
-                ma.spec.columns[c]
-            );
+            let d = (x - y).abs() / x.abs().max(y.abs()).max(1.0);
+            if d > worst.0 {
+                worst = (d, format!("{} at t = {}: {x} vs {y}", ma.spec.columns[c], ma.t[k]));
+            }
         }
     }
+    worst
+}
+
+fn assert_same(a: &RunResult, b: &RunResult, tol: f64, what: &str) {
+    let (d, at) = max_difference(a, b, what);
+    assert!(d <= tol, "{what}: metrics differ by {d:e} > {tol:e} ({at})");
 }
 
 #[test]
@@ -114,19 +122,46 @@ fn hand_built_paper_network_matches_the_scenario_run() {
 }
 
 /// The generic (trait) path against the scenario run.
+///
+/// The two paths compute the same right-hand side up to rounding (next test),
+/// so on a fixed step sequence (RK4, h = 1e-3 s) they give the same run to
+/// rounding (held to 1e-10; measured 6.9e-12 proposed, 1.2e-15 standard:
+/// the proposed loop's states carry the large exponential attack and its
+/// compensation). With the adaptive Rosenbrock integrator they need not take
+/// the same steps: a last-bit difference in an error estimate changes the
+/// step-size sequence (measured: proposed 4418 vs 4440 steps), and the
+/// recorded metrics then differ at the level of the integrator's own global
+/// error (measured 6.2e-6 proposed, esy_norm_5 at t = 10.33 s in the
+/// adaptive gains' transient after the attacks start at 8 s; 8.6e-9
+/// standard; rtol 1e-6): that comparison is held to 100 × rtol.
 #[test]
-#[ignore = "known regression (stop note): after this session's merges the generic path differs from the fast path by up to 2.4e-8 relative (standard protocol, esy_norm_1 at t = 6.25 s); it was <= 1e-12 before; not yet investigated"]
 fn hand_built_generic_path_matches_the_scenario_run() {
     let s = Scenario::paper();
     let designs = design_all(&s).unwrap();
     for protocol in [Protocol::Proposed, Protocol::Standard] {
         let mut cfg = RunConfig::new(protocol);
         cfg.trajectory = false;
+        cfg.method = Some(Method::Rk4 { step: 1e-3 });
+        let reference = run(&s, &designs, &cfg).unwrap();
+        let mut generic = by_hand(&s, protocol);
+        generic.set_fast_path(false);
+        assert!(!generic.uses_fast_path());
+        let slow = simulation(&s, generic, &cfg).run().unwrap();
+        assert_same(&reference, &slow, 1e-10, "hand-built, generic path, RK4");
+
+        let mut cfg = RunConfig::new(protocol);
+        cfg.trajectory = false;
         let reference = run(&s, &designs, &cfg).unwrap();
         let mut generic = by_hand(&s, protocol);
         generic.set_fast_path(false);
         let slow = simulation(&s, generic, &cfg).run().unwrap();
-        assert_same(&reference, &slow, 1e-12, "hand-built, generic path");
+        let rtol = s.integrator.rtol;
+        assert_same(
+            &reference,
+            &slow,
+            100.0 * rtol,
+            "hand-built, generic path, adaptive",
+        );
     }
 }
 
@@ -141,4 +176,42 @@ fn simulation_rejects_bad_settings_with_the_setting_named() {
         .run()
         .unwrap_err();
     assert!(e.to_string().contains("record_interval"), "{e}");
+}
+
+/// The fused kernel and the trait path compute the same right-hand side, to
+/// rounding: sampled at the recorded states of a run (both protocols, before
+/// and after the attack onsets), |f_fast − f_generic| ≤ 1e-11 · max(1, |f|)
+/// per component. The two paths sum the same terms in different orders;
+/// measured: ≤ 3e-14 up to t = 19 s and 1.8e-12 at t = 19.6 s, where a
+/// component of order 0.5 is the difference of much larger terms (the
+/// exponentially growing attack and its compensation): a few ulps of those.
+#[test]
+fn fast_and_generic_right_hand_sides_agree_to_rounding() {
+    use paboc_ode::OdeSystem;
+    let s = Scenario::paper();
+    let designs = design_all(&s).unwrap();
+    for protocol in [Protocol::Proposed, Protocol::Standard] {
+        let mut cfg = RunConfig::new(protocol);
+        cfg.trajectory = true;
+        let reference = run(&s, &designs, &cfg).unwrap();
+        let traj = reference.memory.channel("trajectory").unwrap();
+        let mut fast = by_hand(&s, protocol);
+        let mut generic = by_hand(&s, protocol);
+        generic.set_fast_path(false);
+        let n = fast.dim();
+        let (mut f1, mut f2) = (vec![0.0; n], vec![0.0; n]);
+        let mut worst: f64 = 0.0;
+        for (k, &t) in traj.t.iter().enumerate().step_by(7) {
+            let y: Vec<f64> = (0..n).map(|c| traj.columns[c][k]).collect();
+            OdeSystem::begin_segment(&mut fast, t, &y);
+            OdeSystem::begin_segment(&mut generic, t, &y);
+            fast.rhs(t, &y, &mut f1).unwrap();
+            generic.rhs(t, &y, &mut f2).unwrap();
+            for (a, b) in f1.iter().zip(&f2) {
+                let d = (a - b).abs() / a.abs().max(b.abs()).max(1.0);
+                worst = worst.max(d);
+            }
+        }
+        assert!(worst <= 1e-11, "{protocol:?}: {worst:e}");
+    }
 }

@@ -38,8 +38,11 @@
 //! by value across senders, or none), [`ClosedLoopBuilder::build`] also
 //! assembles a fused kernel that evaluates the same equations in one pass over
 //! flat row-major matrices with every t-only quantity cached
-//! ([`ClosedLoop::uses_fast_path`]); it agrees with the trait path to ≤ 1e-12
-//! relative (`tests/builder.rs`, `tests/kernel.rs`). A derivative that comes
+//! ([`ClosedLoop::uses_fast_path`]); it agrees with the trait path to
+//! rounding (`tests/kernel.rs`, `tests/builder.rs`: the right-hand sides to
+//! 1e-12 relative at sampled states, a fixed-step run's metrics to 1e-10; an
+//! adaptive run only to the integrator's error, since a last-bit difference
+//! can change the step sequence). A derivative that comes
 //! out non-finite on the fast path is recomputed through the traits, which
 //! report a typed error. User attacks of any type stay on the fast path.
 //!
