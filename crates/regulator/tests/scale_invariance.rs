@@ -20,13 +20,14 @@ fn diag(v: &[f64]) -> DMatrix<f64> {
     DMatrix::from_diagonal(&DVector::from_column_slice(v))
 }
 
-/// Stabilizing root of 2ap + q − b²p²/u = 0.
+/// Stabilizing root of 2ap + q − b²p²/u = 0, p = (a + r)/g with
+/// g = b²/u, r = √(a² + gq). For a < 0 that form cancels catastrophically
+/// when gq ≪ a² (B = 1e-11: r rounds to |a| and the formula gives 0 instead
+/// of q/(2|a|)), so the rationalised p = q/(r − a) is used there.
 fn scalar_care(a: f64, b: f64, q: f64, u: f64) -> f64 {
     let g = b * b / u;
-    if q == 0.0 && a < 0.0 {
-        return 0.0;
-    }
-    (a + (a * a + g * q).sqrt()) / g
+    let r = (a * a + g * q).sqrt();
+    if a > 0.0 { (a + r) / g } else { q / (r - a) }
 }
 
 #[test]
@@ -43,8 +44,10 @@ fn stiff_a_with_unit_b_is_stabilizable_and_solves() {
     assert!(sol.closed_loop_abscissa < 0.0);
 }
 
+/// B = 1e-11·I: P = diag(≈2e32, ≈0.5). The solver was right all along; the
+/// reference formula used to cancel to 0 for the stable mode (see
+/// `scalar_care`).
 #[test]
-#[ignore = "known failure (issue 13 note): B = 1e-11·I gives P[1][1] = 0.5 where the test expects 0; the expectation or the scaled solve is wrong, not yet resolved"]
 fn tiny_b_is_stabilizable_and_solves() {
     let a = diag(&[1e10, -1.0]);
     let b = DMatrix::identity(2, 2) * 1e-11;

@@ -418,8 +418,12 @@ pub fn generated_scenario(n: usize, seed: u64, file: &str) -> Result<Scenario, S
 mod tests {
     use super::*;
 
+    /// The in-memory build equals the parse of the generated text in every
+    /// field of content. Not compared: the source text (the build records a
+    /// canonical form, the parse the file) and where each follower's
+    /// matrices were written (`origins`: the parse knows the file's lines,
+    /// the build has no file).
     #[test]
-    #[ignore = "known failure (issue 13 note): a parsed scenario now carries the file locations of each follower's matrices, the in-memory build does not; compare without them"]
     fn in_memory_scenario_equals_parsed_text() {
         for (n, seed) in [(1, 1), (4, 9), (60, 3)] {
             let text = generate_scenario(n, seed);
@@ -429,6 +433,14 @@ mod tests {
             // in-memory build records a canonical form, the parse the file.
             parsed.source.clear();
             built.source.clear();
+            for (b, p) in built.followers.iter_mut().zip(&mut parsed.followers) {
+                assert!(
+                    p.origins.iter().all(|(_, line, _)| *line > 0),
+                    "parsed lines"
+                );
+                b.origins = Default::default();
+                p.origins = Default::default();
+            }
             assert_eq!(built, parsed, "n = {n}, seed = {seed}");
         }
     }

@@ -1127,7 +1127,6 @@ fn mixed_rows(n_rows: usize) -> (Vec<ChannelSpec>, Rows) {
 }
 
 #[test]
-#[ignore = "known failure (issue 14 note): the independent reader now requires the meta/units blocks of a run summary, which this recorder-only test does not write"]
 fn mixed_values_round_trip_bit_exactly() {
     // Every class of f64 through the combined recorder, read back with
     // Rust's parser (CSV and the raw JSON number text), serde_json, and —
@@ -1141,7 +1140,21 @@ fn mixed_values_round_trip_bit_exactly() {
 fn mixed_round_trip(background: bool) {
     let dir = TempDir::new("mixed");
     let (specs, rows) = mixed_rows(200);
-    let mut rec = CsvMcapRecorder::new(dir.path()).background(background);
+    // What makes a run directory self-describing (the independent reader at
+    // the end checks it): a metadata record and the scenario attachment in
+    // the MCAP file, the same meta block and scenario text beside it.
+    let scenario_text = "# recorder-only test: no scenario\n";
+    let meta =
+        crate::record::meta::RunMeta::new("recorder-test", scenario_text, "none", 1e-6, 1e-9);
+    let extras = crate::record::mcap_file::McapExtras {
+        kind: None,
+        metadata: Some(meta.to_string_map()),
+        scenario: Some(scenario_text.to_owned()),
+    };
+    std::fs::write(dir.path().join("scenario.toml"), scenario_text).unwrap();
+    let mut rec = CsvMcapRecorder::new(dir.path())
+        .background(background)
+        .mcap_extras(extras);
     rec.start(&specs).unwrap();
     for (c, t, v) in &rows {
         rec.record(*c, *t, v).unwrap();
@@ -1150,7 +1163,9 @@ fn mixed_round_trip(background: bool) {
     let last_t = rows.last().unwrap().1;
     write_json_atomic(
         dir.path().join("summary.json"),
-        &serde_json::json!({"t_reached": last_t, "status": {"kind": "completed"}}),
+        &serde_json::json!({"t_reached": last_t, "status": {"kind": "completed"}, "meta": meta,
+            // Without a model kind only the time column has a unit.
+            "units": {"columns": {"metrics": {"t": "s"}, "trajectory": {"t": "s"}}}}),
     )
     .unwrap();
 
