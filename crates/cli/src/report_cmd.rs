@@ -53,7 +53,8 @@ fn read_json(path: &Path) -> Result<serde_json::Value> {
 }
 
 /// The runs of `dir`: itself if it has a summary, else its subdirectories
-/// that have one (sorted by name).
+/// that have one, the baseline first (`standard`, `conventional`), then
+/// `proposed`, then any other by name.
 fn runs_of(dir: &Path) -> Result<Vec<(PathBuf, RunEntry)>> {
     let top = dir.join("summary.json");
     let name = |p: &Path| {
@@ -81,7 +82,12 @@ fn runs_of(dir: &Path) -> Result<Vec<(PathBuf, RunEntry)>> {
         .filter_map(|e| e.ok().map(|e| e.path()))
         .filter(|p| p.join("summary.json").is_file())
         .collect();
-    subs.sort();
+    let rank = |p: &PathBuf| match name(p).as_str() {
+        "standard" | "conventional" => 0,
+        "proposed" => 1,
+        _ => 2,
+    };
+    subs.sort_by(|a, b| rank(a).cmp(&rank(b)).then_with(|| a.cmp(b)));
     let mut out = Vec::new();
     for s in subs {
         let summary = read_json(&s.join("summary.json"))?;

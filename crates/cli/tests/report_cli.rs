@@ -74,7 +74,6 @@ fn check_structure(dir: &Path, html: &str) {
 }
 
 #[test]
-#[ignore = "known failure (issue 14 note): the compare page lacks the standard/proposed run columns since the manifest summary.json landed; not yet fixed"]
 fn report_of_a_compare_directory_is_self_contained_and_renders() {
     let d = tmp("compare");
     let out = d.join("compare");
