@@ -23,6 +23,7 @@ mod privacy_cmd;
 mod privacy_study_cmd;
 mod report_cmd;
 mod sweep_cmd;
+mod sweep_vary;
 
 use output::Signals;
 
@@ -275,7 +276,8 @@ enum Command {
         out: Option<PathBuf>,
     },
     /// Monte-Carlo sweep of the proposed protocol over random attack
-    /// parameters and initial conditions (one summary row per seed).
+    /// parameters and initial conditions, or over any scenario keys with
+    /// `--vary` (one summary row per seed, with the sampled values).
     Sweep {
         /// Scenario file (default: the embedded paper scenario).
         scenario: Option<PathBuf>,
@@ -289,6 +291,12 @@ enum Command {
         /// Shard K/N of the seeds (for job arrays).
         #[arg(long, default_value = "1/1")]
         shard: String,
+        /// Vary a scenario key per seed: `KEY=uniform(a,b)`, `loguniform(a,b)`,
+        /// `normal(mu,sigma)`, `[v1, v2, ...]` or `a:b:n` (repeatable; lists
+        /// and ranges form a grid over the seeds). Without it: random attack
+        /// k, κ and follower x(0). Sampled values are CSV columns.
+        #[arg(long = "vary", value_name = "KEY=SPEC")]
+        vary: Vec<String>,
         /// Output directory.
         #[arg(long, default_value = "out/sweep")]
         out: PathBuf,
@@ -666,9 +674,15 @@ fn dispatch(cli: Cli) -> Result<u8, Failure> {
             set,
             seeds,
             shard,
+            vary,
             out,
         } => {
             let s = load(scenario.as_deref(), &set)?;
+            let vary = vary
+                .iter()
+                .map(|v| sweep_vary::Vary::parse(v))
+                .collect::<anyhow::Result<Vec<_>>>()
+                .map_err(invalid)?;
             let sig = Signals::install();
             let args = sweep_cmd::SweepArgs {
                 seeds: sweep_cmd::parse_seeds(&seeds).map_err(invalid)?,
@@ -676,6 +690,7 @@ fn dispatch(cli: Cli) -> Result<u8, Failure> {
                 out,
                 stop: sig.stop.clone(),
                 wait_lock,
+                vary,
             };
             let o = sweep_cmd::sweep(&s, &args).map_err(invalid)?;
             outln!(

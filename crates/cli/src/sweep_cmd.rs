@@ -6,8 +6,12 @@
 //! `<shard>.summary.json` (status, size and SHA-256 of the shard file).
 //! Rows are in completion order; `sweep-merge` orders them by seed.
 //!
-//! `sweep-merge` reads every row strictly: the header, 9 fields, every
-//! number parsed and finite, the status a known word, the seed inside the
+//! The columns after the nine fixed ones are the sampled parameters, named
+//! by their override keys ([`crate::sweep_vary`]).
+//!
+//! `sweep-merge` reads every row strictly: the header (the nine fixed
+//! fields, then the parameter columns, the same in every input), as many
+//! fields in every row, every number parsed and finite, no parameter empty, the status a known word, the seed inside the
 //! shard's range (from the file name `sweep_A_B_shardKofN.csv`), no seed
 //! twice, every line ended (a truncated last line has no line end). The
 //! first violation is an error naming `file:line`. The output never
@@ -35,6 +39,8 @@ pub struct SweepArgs {
     pub stop: Arc<AtomicBool>,
     /// Wait for the shard's lock instead of refusing.
     pub wait_lock: bool,
+    /// What to vary (empty: the default random attacks and initial states).
+    pub vary: Vec<crate::sweep_vary::Vary>,
 }
 
 /// What a sweep wrote.
@@ -103,49 +109,30 @@ fn parse_shard_name(path: &Path) -> Option<(std::ops::Range<u64>, u64, u64)> {
     (a < b && k >= 1 && k <= n).then_some((a..b, k, n))
 }
 
-/// The scenario of one sweep seed: every exponential attack gets random
-/// |kⱼ| ∈ [0.8, 4.5) (sign kept) and κⱼ ∈ [0.05, 0.45); every follower a
-/// random x(0) ∈ [−2, 2). Deterministic per seed.
-#[must_use]
-pub fn sweep_scenario(
-    base: &paboc_sim::scenario::Scenario,
-    seed: u64,
-) -> paboc_sim::scenario::Scenario {
-    use paboc_sim::scenario::AttackParams;
-    let mut rng = paboc_sim::generate::SplitMix64::new(seed ^ 0x5EED_5EED_5EED_5EED);
-    let mut s = base.clone();
-    for a in &mut s.attacks {
-        if let AttackParams::Exponential { k, kappa, .. } = &mut a.signal {
-            for v in k.iter_mut() {
-                *v = v.signum() * rng.range(0.8, 4.5);
-            }
-            for v in kappa.iter_mut() {
-                *v = rng.range(0.05, 0.45);
-            }
-        }
-    }
-    for f in &mut s.followers {
-        for v in f.x0.iter_mut() {
-            *v = rng.range(-2.0, 2.0);
-        }
-    }
-    s
-}
-
 /// One summary row of a finished run, or `None` when the run was
 /// interrupted (it did not finish: no row).
 fn sweep_row(
     base: &paboc_sim::scenario::Scenario,
     designs: &[paboc_regulator::FollowerDesign],
+    args: &SweepArgs,
     seed: u64,
-    stop: &Arc<AtomicBool>,
 ) -> Result<Option<String>> {
     use paboc_sim::run::{RunConfig, RunStatus, run};
-    let s = sweep_scenario(base, seed);
+    let stop = &args.stop;
+    let sample = crate::sweep_vary::sample(base, &args.vary, seed, seed - args.seeds.start)?;
+    let s = &sample.scenario;
+    // Varied keys may change the plants or gains: design per seed then.
+    let own;
+    let designs = if args.vary.is_empty() {
+        designs
+    } else {
+        own = paboc_sim::design::design_all(s).with_context(|| format!("seed {seed}"))?;
+        &own
+    };
     let mut cfg = RunConfig::new(paboc_sim::scenario::Protocol::Proposed);
     cfg.trajectory = false;
     cfg.stop = Some(Arc::clone(stop));
-    let r = run(&s, designs, &cfg)?;
+    let r = run(s, designs, &cfg)?;
     if r.summary.status == RunStatus::Interrupted {
         return Ok(None);
     }
@@ -157,8 +144,9 @@ fn sweep_row(
         .copied()
         .fold(None, |a: Option<f64>, b| Some(a.map_or(b, |a| a.max(b))));
     let st = &r.summary.integrator.stats;
+    let params: String = sample.values.iter().map(|(_, v)| format!(",{v}")).collect();
     Ok(Some(format!(
-        "{seed},{},{},{},{},{:.6},{},{},{}",
+        "{seed},{},{},{},{},{:.6},{},{},{}{params}",
         match &r.summary.status {
             RunStatus::Completed => "completed",
             _ => "stopped",
@@ -199,9 +187,26 @@ pub fn sweep(base: &paboc_sim::scenario::Scenario, args: &SweepArgs) -> Result<S
         &command.join(" "),
         args.wait_lock.then_some(args.stop.as_ref()),
     )?;
+    // The parameter columns, and every sampled value the first grid points
+    // (at most 64) give checked before any run: a bad key or value is an
+    // error now, not after hours.
+    let mut columns = String::new();
+    let grid = crate::sweep_vary::grid_size(&args.vary).clamp(1, 64);
+    for (index, seed) in args
+        .seeds
+        .clone()
+        .enumerate()
+        .take(usize::try_from(grid).unwrap_or(64))
+    {
+        let s = crate::sweep_vary::sample(base, &args.vary, seed, index as u64)?;
+        if index == 0 {
+            columns = s.values.iter().map(|(k, _)| format!(",{k}")).collect();
+        }
+    }
     let path = args.out.join(format!("{stem}.csv"));
     let mut file = AtomicFile::create(&path)?;
-    writeln!(file, "{SWEEP_HEADER}").with_context(|| format!("writing {}", path.display()))?;
+    writeln!(file, "{SWEEP_HEADER}{columns}")
+        .with_context(|| format!("writing {}", path.display()))?;
     let file = Mutex::new(file);
     let failure: Mutex<Option<anyhow::Error>> = Mutex::new(None);
     let failed = AtomicBool::new(false);
@@ -210,7 +215,7 @@ pub fn sweep(base: &paboc_sim::scenario::Scenario, args: &SweepArgs) -> Result<S
         if args.stop.load(Ordering::Relaxed) || failed.load(Ordering::Relaxed) {
             return;
         }
-        let r = sweep_row(base, &designs, seed, &args.stop).and_then(|row| {
+        let r = sweep_row(base, &designs, args, seed).and_then(|row| {
             let Some(row) = row else { return Ok(()) };
             let mut f = file
                 .lock()
@@ -254,9 +259,13 @@ pub fn sweep(base: &paboc_sim::scenario::Scenario, args: &SweepArgs) -> Result<S
 }
 
 /// Checks one data row of a sweep file; `Err(reason)` names the field.
-fn check_row(line: &str, range: Option<&(std::ops::Range<u64>, u64, u64)>) -> Result<u64, String> {
+fn check_row(
+    header: &str,
+    line: &str,
+    range: Option<&(std::ops::Range<u64>, u64, u64)>,
+) -> Result<u64, String> {
     let fields: Vec<&str> = line.split(',').collect();
-    let names: Vec<&str> = SWEEP_HEADER.split(',').collect();
+    let names: Vec<&str> = header.split(',').collect();
     if fields.len() != names.len() {
         return Err(format!(
             "{} fields, the header has {}",
@@ -301,6 +310,10 @@ fn check_row(line: &str, range: Option<&(std::ops::Range<u64>, u64, u64)>) -> Re
             ));
         }
     }
+    let fixed = SWEEP_HEADER.split(',').count();
+    if let Some(c) = (fixed..fields.len()).find(|&c| fields[c].trim().is_empty()) {
+        return Err(format!("parameter {} is empty", names[c]));
+    }
     Ok(seed)
 }
 
@@ -326,12 +339,15 @@ fn same_file(a: &Path, b: &Path) -> bool {
     matches!((canon(a), canon(b)), (Some(x), Some(y)) if x == y)
 }
 
-/// The rows `(seed, line number, text)` of the shard file `p` with content
-/// `bytes`, each checked (see the module docs).
+/// One checked row of a shard file: seed, line number, text.
+pub type ShardRow = (u64, usize, String);
+
+/// The header and the rows `(seed, line number, text)` of the shard file
+/// `p` with content `bytes`, each checked (see the module docs).
 ///
 /// # Errors
 /// The first violation, naming `file:line`.
-pub fn read_shard(p: &Path, bytes: &[u8]) -> Result<Vec<(u64, usize, String)>> {
+pub fn read_shard(p: &Path, bytes: &[u8]) -> Result<(String, Vec<ShardRow>)> {
     let text = std::str::from_utf8(bytes).map_err(|e| {
         let at = e.valid_up_to();
         let line = bytes[..at].iter().filter(|&&b| b == b'\n').count() + 1;
@@ -349,19 +365,21 @@ pub fn read_shard(p: &Path, bytes: &[u8]) -> Result<Vec<(u64, usize, String)>> {
         );
     }
     let mut lines = text.lines();
-    if lines.next() != Some(SWEEP_HEADER) {
+    let header = lines.next().unwrap_or_default();
+    let params = header.strip_prefix(SWEEP_HEADER);
+    if !params.is_some_and(|rest| rest.is_empty() || (rest.starts_with(',') && rest.len() > 1)) {
         bail!(
-            "{}:1: not a sweep summary (the header differs from {SWEEP_HEADER:?})",
+            "{}:1: not a sweep summary (the header does not start with {SWEEP_HEADER:?})",
             p.display()
         );
     }
     let mut rows = Vec::new();
     for (k, line) in lines.enumerate() {
-        let seed = check_row(line, range.as_ref())
+        let seed = check_row(header, line, range.as_ref())
             .map_err(|why| anyhow::anyhow!("{}:{}: {why}", p.display(), k + 2))?;
         rows.push((seed, k + 2, line.to_owned()));
     }
-    Ok(rows)
+    Ok((header.to_owned(), rows))
 }
 
 /// Merges sweep shard files into one, rows ordered by seed, after checking
@@ -381,9 +399,20 @@ pub fn sweep_merge(inputs: &[PathBuf], out: &Path) -> Result<usize> {
     }
     let mut rows: Vec<(u64, String)> = Vec::new();
     let mut seen: HashMap<u64, String> = HashMap::new();
+    let mut header: Option<(String, &Path)> = None;
     for p in inputs {
         let bytes = std::fs::read(p).with_context(|| format!("reading {}", p.display()))?;
-        for (seed, line_no, line) in read_shard(p, &bytes)? {
+        let (h, shard_rows) = read_shard(p, &bytes)?;
+        match &header {
+            Some((first, from)) if *first != h => bail!(
+                "{}:1: the header differs from {}'s (the shards sampled different parameters)",
+                p.display(),
+                from.display()
+            ),
+            Some(_) => {}
+            None => header = Some((h, p.as_path())),
+        }
+        for (seed, line_no, line) in shard_rows {
             let at = format!("{}:{line_no}", p.display());
             if let Some(first) = seen.insert(seed, at.clone()) {
                 bail!("{at}: seed {seed} appears twice (first at {first})");
@@ -392,7 +421,7 @@ pub fn sweep_merge(inputs: &[PathBuf], out: &Path) -> Result<usize> {
         }
     }
     rows.sort_by_key(|r| r.0);
-    let mut text = String::from(SWEEP_HEADER);
+    let mut text = header.map_or_else(|| SWEEP_HEADER.to_owned(), |(h, _)| h);
     text.push('\n');
     for (_, r) in &rows {
         text.push_str(r);
@@ -449,11 +478,51 @@ mod tests {
     }
 
     #[test]
+    fn parameter_columns_merge_and_must_agree_across_shards() {
+        let dir = std::env::temp_dir().join(format!("paboc-sweep-par-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let (a, b, c) = (dir.join("a.csv"), dir.join("b.csv"), dir.join("c.csv"));
+        let h = format!("{SWEEP_HEADER},gains.q");
+        std::fs::write(&a, format!("{h}\n1,completed,20,1,1,0.1,,,,2.0\n")).unwrap();
+        std::fs::write(&b, format!("{h}\n0,completed,20,1,1,0.1,,,,1.0\n")).unwrap();
+        let out = dir.join("m.csv");
+        assert_eq!(sweep_merge(&[a.clone(), b], &out).unwrap(), 2);
+        let text = std::fs::read_to_string(&out).unwrap();
+        assert_eq!(
+            text,
+            format!("{h}\n0,completed,20,1,1,0.1,,,,1.0\n1,completed,20,1,1,0.1,,,,2.0\n")
+        );
+        // Another parameter set: refused, naming both files.
+        std::fs::write(
+            &c,
+            format!("{SWEEP_HEADER},gains.alpha\n2,completed,20,1,1,0.1,,,,1.0\n"),
+        )
+        .unwrap();
+        let e = sweep_merge(&[a.clone(), c.clone()], &out)
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("c.csv:1") && e.contains("a.csv"), "{e}");
+        // An empty parameter, or a header that only starts like ours.
+        std::fs::write(&c, format!("{h}\n2,completed,20,1,1,0.1,,,,\n")).unwrap();
+        let e = sweep_merge(std::slice::from_ref(&c), &out)
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("c.csv:2") && e.contains("gains.q is empty"),
+            "{e}"
+        );
+        std::fs::write(&c, format!("{SWEEP_HEADER}x\n")).unwrap();
+        let e = sweep_merge(&[c], &out).unwrap_err().to_string();
+        assert!(e.contains("not a sweep summary"), "{e}");
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+
+    #[test]
     fn sweep_scenarios_are_deterministic_and_in_range() {
         let base = paboc_sim::scenario::Scenario::paper();
-        let s1 = sweep_scenario(&base, 5);
-        let s2 = sweep_scenario(&base, 5);
-        let s3 = sweep_scenario(&base, 6);
+        let s1 = crate::sweep_vary::default_sample(&base, 5).scenario;
+        let s2 = crate::sweep_vary::default_sample(&base, 5).scenario;
+        let s3 = crate::sweep_vary::default_sample(&base, 6).scenario;
         assert_eq!(format!("{:?}", s1.attacks), format!("{:?}", s2.attacks));
         assert_ne!(format!("{:?}", s1.attacks), format!("{:?}", s3.attacks));
         for f in &s1.followers {
@@ -572,7 +641,7 @@ mod tests {
                 }
             ));
         }
-        assert_eq!(read_shard(path, good.as_bytes()).unwrap().len(), 20);
+        assert_eq!(read_shard(path, good.as_bytes()).unwrap().1.len(), 20);
         let alphabet = b"0123456789,.-+eE\n\0\xffNaninf completed stopped";
         let (mut accepted, mut rejected) = (0u64, 0u64);
         let start = std::time::Instant::now();
@@ -593,11 +662,14 @@ mod tests {
                 }
             }
             match read_shard(path, &b) {
-                Ok(rows) => {
+                Ok((_, rows)) => {
                     accepted += 1;
                     for (_, _, line) in rows {
                         let range = parse_shard_name(path);
-                        assert!(check_row(&line, range.as_ref()).is_ok(), "{line:?}");
+                        assert!(
+                            check_row(SWEEP_HEADER, &line, range.as_ref()).is_ok(),
+                            "{line:?}"
+                        );
                         for f in line.split(',').skip(2) {
                             if let Ok(v) = f.parse::<f64>() {
                                 assert!(v.is_finite(), "{line:?}");
