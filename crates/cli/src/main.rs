@@ -473,7 +473,7 @@ fn dispatch(cli: Cli) -> Result<u8, Failure> {
             allow_failed_checks,
         } => {
             let s = load(scenario.as_deref(), &set)?;
-            let failed_checks = checks_first(&s, allow_failed_checks)?;
+            let failed_checks = checks_first(&s, t_end, allow_failed_checks)?;
             let designs = design_all(&s).map_err(|e| Failure {
                 code: 1,
                 error: e.into(),
@@ -604,7 +604,7 @@ fn dispatch(cli: Cli) -> Result<u8, Failure> {
             allow_failed_checks,
         } => {
             let s = load(scenario.as_deref(), &set)?;
-            let failed_checks = checks_first(&s, allow_failed_checks)?;
+            let failed_checks = checks_first(&s, t_end, allow_failed_checks)?;
             let designs = design_all(&s).map_err(|e| Failure {
                 code: 1,
                 error: e.into(),
@@ -858,6 +858,18 @@ fn print_report(s: &Scenario, r: &AssumptionReport) {
             );
         }
     }
+    match &r.precision_horizon {
+        Some(h) => outln!(
+            "  precision horizon: t ≈ {:.1} s (follower {} {} attack: ε·{} passes {} of the hull radius {})",
+            h.t,
+            h.follower,
+            h.layer,
+            paboc_sim::check::sci(h.attack_bound),
+            paboc_sim::check::sci(paboc_sim::precision::PRECISION_THRESHOLD),
+            paboc_sim::check::sci(h.hull_radius)
+        ),
+        None => outln!("  precision horizon: none within 10·t_end"),
+    }
     for w in &r.warnings {
         let who = w
             .agent
@@ -876,9 +888,17 @@ fn print_report(s: &Scenario, r: &AssumptionReport) {
 
 /// The assumption checks `run` and `compare` do first: refuses (exit 1,
 /// each failed check with its witness on stderr) unless `allow`, which
-/// returns the failures for summary.json.
-fn checks_first(s: &Scenario, allow: bool) -> Result<Vec<String>, Failure> {
-    let report = assumption_report(s);
+/// returns the failures for summary.json. Warnings go to stderr, among them
+/// the predicted precision horizon when it falls before the run's end
+/// (`t_end`, the `--t-end` override or the scenario's).
+fn checks_first(s: &Scenario, t_end: Option<f64>, allow: bool) -> Result<Vec<String>, Failure> {
+    let mut report = assumption_report(s);
+    if let Some(t) = t_end.filter(|&t| t > s.simulation.t_end)
+        && let Some(w) = paboc_sim::check::precision_warning(report.precision_horizon.as_ref(), t)
+    {
+        report.warnings.retain(|x| x.assumption != w.assumption);
+        report.warnings.push(w);
+    }
     let failed: Vec<String> = report
         .items
         .iter()

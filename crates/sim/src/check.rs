@@ -77,6 +77,9 @@ pub struct AssumptionReport {
     pub items: Vec<CheckItem>,
     /// Near violations (the checks hold).
     pub warnings: Vec<ReportWarning>,
+    /// When the attacks pass f64's reach ([`crate::precision`]), within
+    /// 10·t_end; a warning too when it falls inside the run.
+    pub precision_horizon: Option<crate::precision::PrecisionHorizon>,
 }
 
 impl AssumptionReport {
@@ -231,6 +234,7 @@ pub fn graph_report(scenario: &Scenario) -> AssumptionReport {
         }),
         items,
         warnings: Vec::new(),
+        precision_horizon: None,
     }
 }
 
@@ -445,6 +449,11 @@ pub fn assumption_report(scenario: &Scenario) -> AssumptionReport {
             _ => all_designed = false,
         }
     }
+    report.precision_horizon = crate::precision::precision_horizon(scenario);
+    if let Some(w) = precision_warning(report.precision_horizon.as_ref(), scenario.simulation.t_end)
+    {
+        report.warnings.push(w);
+    }
     if all_designed && scenario.n_followers() <= DENSE_CHECK_MAX {
         for protocol in [Protocol::Standard, Protocol::Proposed] {
             let r = scenario.closed_loop_with_designs(&designs, protocol);
@@ -464,6 +473,30 @@ pub fn assumption_report(scenario: &Scenario) -> AssumptionReport {
         }
     }
     report
+}
+
+/// The warning that a run to `t_end` will stop with `precision_lost`, if
+/// the horizon falls before `t_end`.
+#[must_use]
+pub fn precision_warning(
+    h: Option<&crate::precision::PrecisionHorizon>,
+    t_end: f64,
+) -> Option<ReportWarning> {
+    let h = h.filter(|h| h.t < t_end)?;
+    Some(ReportWarning {
+        assumption: "f64 precision".to_owned(),
+        agent: Some(h.follower),
+        message: format!(
+            "the {} attack on follower {} reaches {} at t ≈ {:.1} s < t_end = {} s, where ε·|γ| passes {} of the hull radius {}: a run stops there with status precision_lost",
+            h.layer,
+            h.follower,
+            sci(h.attack_bound),
+            h.t,
+            t_end,
+            sci(crate::precision::PRECISION_THRESHOLD),
+            sci(h.hull_radius)
+        ),
+    })
 }
 
 /// Assumption 2: the eigenvalues of S lie on the imaginary axis and are

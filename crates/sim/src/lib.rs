@@ -47,6 +47,7 @@ pub mod generate;
 pub mod hull;
 pub mod metrics;
 pub mod microgrid;
+pub mod precision;
 pub mod record;
 pub mod run;
 pub mod scale;

@@ -149,7 +149,7 @@ pub struct PrecisionProbe {
 
 impl Default for PrecisionProbe {
     fn default() -> Self {
-        PrecisionProbe::new(1e-3)
+        PrecisionProbe::new(crate::precision::PRECISION_THRESHOLD)
     }
 }
 

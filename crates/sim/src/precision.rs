@@ -1,0 +1,138 @@
+//! The precision horizon of a scenario, predicted before the run: the first
+//! time at which f64 can no longer resolve containment because the
+//! compensator cancels an attack much larger than the leaders' outputs.
+//!
+//! The compensated input uᵢ + γ̂ᵢ carries a rounding error of about ε·|γ(t)|
+//! (ε = 2⁻⁵²), so containment to within a fraction θ of the hull's size is
+//! out of f64's reach once
+//!
+//! ε · maxⱼ sup_{s ≤ t} |γⱼ(s)| > θ · max_r ‖R e^{St} x_r(0)‖,
+//!
+//! the criterion the run driver's [`PrecisionProbe`](crate::driver::PrecisionProbe)
+//! applies to the recorded state (θ = [`PRECISION_THRESHOLD`]). Here the left
+//! side comes from each attack's [`Attack::bound_hint`] (exact suprema or
+//! tight over-estimates) and the right side from the leaders' exosystem
+//! trajectories, on a grid of 4000 points over [t_start, 10·t_end], refined
+//! by bisection to 10⁻⁶ relative. The prediction can only be early (the
+//! bounds over-estimate), and it is the probe, on the true state, that stops
+//! a run.
+//!
+//! References: the EU-FDI attack γ = k e^{κt} of the paper's eq. (11); IEEE
+//! 754 double precision, ε = 2⁻⁵².
+
+use paboc_plant::Attack;
+use serde::Serialize;
+
+use crate::scenario::{AttackLayer, Scenario, attack_signal};
+
+/// The fraction θ of the hull radius (the leaders' largest output norm) that
+/// the attack's rounding error may reach; the run driver's default too.
+pub const PRECISION_THRESHOLD: f64 = 1e-3;
+
+/// When and why a scenario passes f64's reach.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct PrecisionHorizon {
+    /// The predicted time (s).
+    pub t: f64,
+    /// The follower of the attack that gets there first (1-based label).
+    pub follower: usize,
+    /// Its layer (`actuator` or `observer`).
+    pub layer: String,
+    /// The bound on |γ| at `t`.
+    pub attack_bound: f64,
+    /// The leaders' largest output norm at `t`.
+    pub hull_radius: f64,
+}
+
+/// max_r ‖R e^{St} x_r(0)‖ (1 when every leader output vanishes).
+fn hull_radius(s: &Scenario, t: f64) -> f64 {
+    let e = (&s.s * (t - s.simulation.t_start)).exp();
+    let radius = s
+        .leaders
+        .iter()
+        .map(|l| (&s.r * (&e * &l.x0)).norm())
+        .fold(0.0, f64::max);
+    if radius > 0.0 { radius } else { 1.0 }
+}
+
+/// The predicted precision horizon within [t_start, 10·t_end], or `None`
+/// when no attack gets there (or none has a bound).
+#[must_use]
+pub fn precision_horizon(s: &Scenario) -> Option<PrecisionHorizon> {
+    let (t0, t_end) = (s.simulation.t_start, s.simulation.t_end);
+    let t_max = t0 + 10.0 * (t_end - t0);
+    let signals: Vec<_> = s
+        .attacks
+        .iter()
+        .filter_map(|a| attack_signal(&a.signal, t_max).ok().map(|sig| (a, sig)))
+        .collect();
+    // The worst attack's bound at t and which attack it is.
+    let bound = |t: f64| {
+        signals
+            .iter()
+            .filter_map(|(a, sig)| sig.bound_hint(t0, t).map(|b| (b, *a)))
+            .filter(|(b, _)| !b.is_nan())
+            .max_by(|x, y| x.0.total_cmp(&y.0))
+    };
+    let lost = |t: f64| {
+        bound(t).is_some_and(|(b, _)| f64::EPSILON * b > PRECISION_THRESHOLD * hull_radius(s, t))
+    };
+    const GRID: usize = 4000;
+    let mut prev = t0;
+    for k in 1..=GRID {
+        let t = t0 + (t_max - t0) * k as f64 / GRID as f64;
+        if lost(t) {
+            let (mut lo, mut hi) = (prev, t);
+            while hi - lo > 1e-6 * hi.abs().max(1.0) {
+                let mid = 0.5 * (lo + hi);
+                if lost(mid) {
+                    hi = mid;
+                } else {
+                    lo = mid;
+                }
+            }
+            let (b, a) = bound(hi)?;
+            return Some(PrecisionHorizon {
+                t: hi,
+                follower: a.follower + 1,
+                layer: match a.layer {
+                    AttackLayer::Actuator => "actuator",
+                    AttackLayer::Observer => "observer",
+                }
+                .to_owned(),
+                attack_bound: b,
+                hull_radius: hull_radius(s, hi),
+            });
+        }
+        prev = t;
+    }
+    None
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_paper_case_loses_precision_near_80_s_not_within_20_s() {
+        let s = Scenario::paper();
+        let h = precision_horizon(&s).expect("the EU-FDI attacks grow without bound");
+        assert!(h.t > s.simulation.t_end, "{h:?}");
+        // The fastest attack, κ = 0.45 on follower 1's observer layer with
+        // k = 2.1 (absolute time): ε·2.1·e^{0.45t} = θ·radius in closed form.
+        assert_eq!((h.follower, h.layer.as_str()), (1, "observer"));
+        let closed_form = (PRECISION_THRESHOLD * h.hull_radius / (f64::EPSILON * 2.1)).ln() / 0.45;
+        assert!(
+            (h.t - closed_form).abs() < 1e-4 * closed_form,
+            "{h:?} vs {closed_form}"
+        );
+        assert!((h.attack_bound / (2.1 * (0.45 * h.t).exp()) - 1.0).abs() < 1e-9);
+    }
+
+    #[test]
+    fn no_attack_means_no_horizon() {
+        let mut s = Scenario::paper();
+        s.attacks.clear();
+        assert_eq!(precision_horizon(&s), None);
+    }
+}
