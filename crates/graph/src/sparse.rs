@@ -107,6 +107,7 @@ impl PositivityCertificate {
     }
 
     /// x > 0 and Xx ≥ 1/2 > 0: X is a nonsingular M-matrix (given the Z pattern).
+    /// See the example on [`SignedDigraph::m_matrix_certificate`].
     #[must_use]
     pub fn certifies(&self) -> bool {
         matches!((self.min_x, self.residual), (Some(m), Some(r)) if m > 0.0 && r <= 0.5)
@@ -146,6 +147,7 @@ impl MMatrixCertificate {
     /// Why the corrected Lemma 2 fails (empty when it holds): ΣΦ̄ a
     /// nonsingular M-matrix (certified), its twin relation under balance, and
     /// each Φ̄_r certified when every follower is reachable from leader r.
+    /// See the example on [`SignedDigraph::m_matrix_certificate`].
     #[must_use]
     pub fn failures(&self) -> Vec<String> {
         let mut out = Vec::new();
@@ -182,6 +184,7 @@ impl MMatrixCertificate {
     }
 
     /// Whether the corrected Lemma 2 holds (no failures).
+    /// See the example on [`SignedDigraph::m_matrix_certificate`].
     #[must_use]
     pub fn holds(&self) -> bool {
         self.failures().is_empty()
@@ -193,6 +196,36 @@ impl SignedDigraph {
     /// [`crate::sparse`]): O(nnz) memory, for any N. The dense
     /// [`SignedDigraph::m_matrix_report`] (eigenvalues, SVD, inverse) is
     /// O(M·N³) and meant for small N.
+    ///
+    /// # Example
+    /// ```
+    /// use paboc_graph::SignedDigraph;
+    ///
+    /// // Chain 1 → 2 → 3 (a_21 = +1, a_32 = −2); leader 4 pins 1, leader 5 pins 3.
+    /// let g = SignedDigraph::builder(3, 2)
+    ///     .edge(0, 1, 1.0)
+    ///     .edge(1, 2, -2.0)
+    ///     .pin(0, 0, 2.0)
+    ///     .pin(1, 2, -0.5)
+    ///     .build()?;
+    /// let c = g.m_matrix_certificate();
+    /// assert!(c.z_pattern && c.twin_ok == Some(true));
+    /// // x = (ΣΦ̄)⁻¹1 > 0 with a small residual: ΣΦ̄ is a nonsingular M-matrix.
+    /// assert!(c.sum.certifies() && c.sum.min_x.unwrap() > 0.0);
+    /// assert!(c.holds() && c.failures().is_empty());
+    /// // Leader 4 reaches every follower (certified); leader 5 only follower 3.
+    /// assert!(c.leaders[0].certificate.as_ref().is_some_and(|x| x.certifies()));
+    /// assert_eq!(c.leaders[1].unreachable_from_leader, vec![0, 1]);
+    /// // The dense report agrees.
+    /// assert_eq!(c.holds(), g.m_matrix_report().holds());
+    ///
+    /// // Without Assumption 1 (follower 2 unreachable) ΣΦ̄ is singular: a failure.
+    /// let g = SignedDigraph::builder(2, 1).pin(0, 0, 1.0).build()?;
+    /// let c = g.m_matrix_certificate();
+    /// assert!(!c.holds() && !c.sum.certifies());
+    /// assert!(c.failures()[0].contains("ΣΦ̄"));
+    /// # Ok::<(), paboc_graph::GraphError>(())
+    /// ```
     #[must_use]
     pub fn m_matrix_certificate(&self) -> MMatrixCertificate {
         let n = self.n_followers();

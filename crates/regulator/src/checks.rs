@@ -616,6 +616,20 @@ pub fn rank_condition_margin(
 /// Checks the rank condition of Assumption 5 (see [`rank_condition_margin`],
 /// which also returns the near violations).
 ///
+/// # Example
+/// ```
+/// use nalgebra::DMatrix;
+/// use paboc_regulator::check_rank_condition;
+///
+/// // ẋ = −x + u, y = x; S with eigenvalues ±2i: rank [[A − λI, B], [C, 0]] = 2.
+/// let (a, b, c) = (-DMatrix::identity(1, 1), DMatrix::identity(1, 1), DMatrix::identity(1, 1));
+/// let s = DMatrix::from_row_slice(2, 2, &[0.0, -2.0, 1.0, 0.0]);
+/// check_rank_condition(&a, &b, &c, &s)?;
+/// // With C = 0 the output cannot track anything: the rank drops at every λ.
+/// assert!(check_rank_condition(&a, &b, &DMatrix::zeros(1, 1), &s).is_err());
+/// # Ok::<(), paboc_regulator::RegulatorError>(())
+/// ```
+///
 /// # Errors
 /// [`RegulatorError::RankCondition`] naming λ, the rank found and n + z; shape errors.
 pub fn check_rank_condition(
