@@ -102,14 +102,12 @@ impl Jacobian {
         row_idx[lo..hi].binary_search(&row).ok().map(|k| lo + k)
     }
 
-    /// Sets entry `∂fᵢ/∂yⱼ` (`row = i`, `col = j`).
-    ///
-    /// # Panics
-    /// If an index is out of range.
+    /// Applies `op` to the stored entry `(row, col)`; outside a sparse pattern a non-zero
+    /// `value` only marks the Jacobian as having entries outside it.
     #[inline]
-    pub fn set(&mut self, row: usize, col: usize, value: f64) {
+    fn update(&mut self, row: usize, col: usize, value: f64, op: impl FnOnce(&mut f64, f64)) {
         match &mut self.storage {
-            Storage::Dense(m) => m[(row, col)] = value,
+            Storage::Dense(m) => op(&mut m[(row, col)], value),
             Storage::Sparse {
                 n,
                 col_ptr,
@@ -119,11 +117,20 @@ impl Jacobian {
             } => {
                 assert!(row < *n && col < *n, "({row}, {col}) outside {n} x {n}");
                 match Self::position(col_ptr, row_idx, row, col) {
-                    Some(k) => values[k] = value,
+                    Some(k) => op(&mut values[k], value),
                     None => *outside |= value != 0.0,
                 }
             }
         }
+    }
+
+    /// Sets entry `∂fᵢ/∂yⱼ` (`row = i`, `col = j`).
+    ///
+    /// # Panics
+    /// If an index is out of range.
+    #[inline]
+    pub fn set(&mut self, row: usize, col: usize, value: f64) {
+        self.update(row, col, value, |e, v| *e = v);
     }
 
     /// Adds to entry `(row, col)`.
@@ -132,22 +139,7 @@ impl Jacobian {
     /// If an index is out of range.
     #[inline]
     pub fn add(&mut self, row: usize, col: usize, value: f64) {
-        match &mut self.storage {
-            Storage::Dense(m) => m[(row, col)] += value,
-            Storage::Sparse {
-                n,
-                col_ptr,
-                row_idx,
-                values,
-                outside,
-            } => {
-                assert!(row < *n && col < *n, "({row}, {col}) outside {n} x {n}");
-                match Self::position(col_ptr, row_idx, row, col) {
-                    Some(k) => values[k] += value,
-                    None => *outside |= value != 0.0,
-                }
-            }
-        }
+        self.update(row, col, value, |e, v| *e += v);
     }
 
     /// Entry `(row, col)` (zero outside a sparse pattern).

@@ -229,65 +229,42 @@ pub trait OdeSystem {
     }
 }
 
-impl<T: OdeSystem + ?Sized> OdeSystem for &mut T {
-    type Error = T::Error;
-    fn dim(&self) -> usize {
-        (**self).dim()
-    }
-    fn rhs(&mut self, t: f64, y: &[f64], dy: &mut [f64]) -> Result<(), Self::Error> {
-        (**self).rhs(t, y, dy)
-    }
-    fn jacobian(
-        &mut self,
-        t: f64,
-        y: &[f64],
-        jac: &mut Jacobian,
-    ) -> Option<Result<(), Self::Error>> {
-        (**self).jacobian(t, y, jac)
-    }
-    fn sparsity(&self) -> Option<&SparsityPattern> {
-        (**self).sparsity()
-    }
-    fn is_autonomous(&self) -> bool {
-        (**self).is_autonomous()
-    }
-    fn next_breakpoint(&self, t: f64) -> Option<f64> {
-        (**self).next_breakpoint(t)
-    }
-    fn begin_segment(&mut self, t: f64, y: &[f64]) {
-        (**self).begin_segment(t, y)
-    }
+/// Forwards every method of [`OdeSystem`] through a pointer type (`&mut T`, `Box<T>`).
+macro_rules! forward_ode_system {
+    ($($ptr:ty),+ $(,)?) => {$(
+        impl<T: OdeSystem + ?Sized> OdeSystem for $ptr {
+            type Error = T::Error;
+            fn dim(&self) -> usize {
+                (**self).dim()
+            }
+            fn rhs(&mut self, t: f64, y: &[f64], dy: &mut [f64]) -> Result<(), Self::Error> {
+                (**self).rhs(t, y, dy)
+            }
+            fn jacobian(
+                &mut self,
+                t: f64,
+                y: &[f64],
+                jac: &mut Jacobian,
+            ) -> Option<Result<(), Self::Error>> {
+                (**self).jacobian(t, y, jac)
+            }
+            fn sparsity(&self) -> Option<&SparsityPattern> {
+                (**self).sparsity()
+            }
+            fn is_autonomous(&self) -> bool {
+                (**self).is_autonomous()
+            }
+            fn next_breakpoint(&self, t: f64) -> Option<f64> {
+                (**self).next_breakpoint(t)
+            }
+            fn begin_segment(&mut self, t: f64, y: &[f64]) {
+                (**self).begin_segment(t, y)
+            }
+        }
+    )+};
 }
 
-impl<T: OdeSystem + ?Sized> OdeSystem for Box<T> {
-    type Error = T::Error;
-    fn dim(&self) -> usize {
-        (**self).dim()
-    }
-    fn rhs(&mut self, t: f64, y: &[f64], dy: &mut [f64]) -> Result<(), Self::Error> {
-        (**self).rhs(t, y, dy)
-    }
-    fn jacobian(
-        &mut self,
-        t: f64,
-        y: &[f64],
-        jac: &mut Jacobian,
-    ) -> Option<Result<(), Self::Error>> {
-        (**self).jacobian(t, y, jac)
-    }
-    fn sparsity(&self) -> Option<&SparsityPattern> {
-        (**self).sparsity()
-    }
-    fn is_autonomous(&self) -> bool {
-        (**self).is_autonomous()
-    }
-    fn next_breakpoint(&self, t: f64) -> Option<f64> {
-        (**self).next_breakpoint(t)
-    }
-    fn begin_segment(&mut self, t: f64, y: &[f64]) {
-        (**self).begin_segment(t, y)
-    }
-}
+forward_ode_system!(&mut T, Box<T>);
 
 /// Errors in the set-up of an integration (reported before any step is taken) or in a call of
 /// the stepping API.
