@@ -4,9 +4,9 @@
 //! PabocError
 //! ├── ScenarioError        file, line, column, field, message
 //! ├── DesignError          follower (1-based label or None)
-//! │   ├── NotStabilizable  eigenvalue (complex), rank, needed
-//! │   ├── NotDetectable    eigenvalue, pair, rank, needed
-//! │   ├── RankConditionError eigenvalue, rank, needed
+//! │   ├── NotStabilizable  eigenvalue (complex), rank, needed, measure
+//! │   ├── NotDetectable    eigenvalue, pair, rank, needed, measure
+//! │   ├── RankConditionError eigenvalue, rank, needed, sigma_min
 //! │   ├── ShapeError       name, expected, found
 //! │   └── NotConverged     method, iterations, residual
 //! ├── GraphError
@@ -99,11 +99,16 @@ pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     Ok(())
 }
 
+/// Attribute names and values of an exception (`None`: conversion failed, left unset).
+type Attrs<'py> = Vec<(&'static str, Option<Bound<'py, PyAny>>)>;
+
 /// Sets attributes on an exception instance (best effort: failures leave the message).
-fn with_attrs<'py>(py: Python<'py>, err: PyErr, attrs: &[(&str, Bound<'py, PyAny>)]) -> PyErr {
+fn with_attrs<'py>(py: Python<'py>, err: PyErr, attrs: &Attrs<'py>) -> PyErr {
     let v = err.value(py);
     for (k, a) in attrs {
-        let _ = v.setattr(*k, a);
+        if let Some(a) = a {
+            let _ = v.setattr(*k, a);
+        }
     }
     err
 }
@@ -111,17 +116,13 @@ fn with_attrs<'py>(py: Python<'py>, err: PyErr, attrs: &[(&str, Bound<'py, PyAny
 /// A scenario error with its location attributes.
 pub fn scenario_error(py: Python<'_>, e: &RsScenarioError) -> PyErr {
     let err = ScenarioError::new_err(e.to_string());
-    let attrs = [
+    let attrs = vec![
         ("file", any(py, e.file.as_str())),
         ("line", any(py, e.line)),
         ("column", any(py, e.column)),
         ("field", any(py, e.field.as_str())),
         ("message", any(py, e.message.as_str())),
     ];
-    let attrs: Vec<(&str, Bound<'_, PyAny>)> = attrs
-        .into_iter()
-        .filter_map(|(k, v)| v.map(|v| (k, v)))
-        .collect();
     with_attrs(py, err, &attrs)
 }
 
@@ -136,18 +137,20 @@ pub fn regulator_error(py: Python<'_>, e: &RegulatorError, follower: Option<usiz
         None => e.to_string(),
     };
     let eig = |re: f64, im: f64| Some(PyComplex::from_doubles(py, re, im).into_any());
-    let (err, attrs): (PyErr, Vec<(&str, Option<Bound<'_, PyAny>>)>) = match e {
+    let (err, mut attrs): (PyErr, Attrs<'_>) = match e {
         RegulatorError::NotStabilizable {
             re,
             im,
             rank,
             needed,
+            measure,
         } => (
             NotStabilizable::new_err(msg),
             vec![
                 ("eigenvalue", eig(*re, *im)),
                 ("rank", any(py, *rank)),
                 ("needed", any(py, *needed)),
+                ("measure", any(py, *measure)),
             ],
         ),
         RegulatorError::NotDetectable {
@@ -156,6 +159,7 @@ pub fn regulator_error(py: Python<'_>, e: &RegulatorError, follower: Option<usiz
             im,
             rank,
             needed,
+            measure,
         } => (
             NotDetectable::new_err(msg),
             vec![
@@ -163,6 +167,7 @@ pub fn regulator_error(py: Python<'_>, e: &RegulatorError, follower: Option<usiz
                 ("pair", any(py, *pair)),
                 ("rank", any(py, *rank)),
                 ("needed", any(py, *needed)),
+                ("measure", any(py, *measure)),
             ],
         ),
         RegulatorError::RankCondition {
@@ -170,12 +175,14 @@ pub fn regulator_error(py: Python<'_>, e: &RegulatorError, follower: Option<usiz
             im,
             rank,
             needed,
+            sigma_min,
         } => (
             RankConditionError::new_err(msg),
             vec![
                 ("eigenvalue", eig(*re, *im)),
                 ("rank", any(py, *rank)),
                 ("needed", any(py, *needed)),
+                ("sigma_min", any(py, *sigma_min)),
             ],
         ),
         RegulatorError::Shape {
@@ -206,13 +213,7 @@ pub fn regulator_error(py: Python<'_>, e: &RegulatorError, follower: Option<usiz
         ),
         _ => (DesignError::new_err(msg), vec![]),
     };
-    let mut attrs: Vec<(&str, Bound<'_, PyAny>)> = attrs
-        .into_iter()
-        .filter_map(|(k, v)| v.map(|v| (k, v)))
-        .collect();
-    if let Some(f) = any(py, follower) {
-        attrs.push(("follower", f));
-    }
+    attrs.push(("follower", any(py, follower)));
     with_attrs(py, err, &attrs)
 }
 

@@ -86,7 +86,10 @@ fn max_difference(a: &RunResult, b: &RunResult, what: &str) -> (f64, String) {
         for (k, (x, y)) in ca.iter().zip(cb).enumerate() {
             let d = (x - y).abs() / x.abs().max(y.abs()).max(1.0);
             if d > worst.0 {
-                worst = (d, format!("{} at t = {}: {x} vs {y}", ma.spec.columns[c], ma.t[k]));
+                worst = (
+                    d,
+                    format!("{} at t = {}: {x} vs {y}", ma.spec.columns[c], ma.t[k]),
+                );
             }
         }
     }
