@@ -1,20 +1,29 @@
 #!/usr/bin/env bash
-# The Python package steps meant to follow `cargo test --workspace --locked` in .ci/run
-# (docs/python.md, "Status": not wired in until crates/python has been built once).
+# The Python package's CI steps (docs/python.md), run by .ci/run after
+# `cargo test --workspace --locked`: build the wheel with maturin, install it
+# in a fresh virtual environment, run python/tests (pytest) and execute the
+# notebook docs/notebooks/paper.ipynb (nbclient).
+#
+# Honours CARGO_TARGET_DIR (default: target/). PABOC_WHEEL_PROFILE=release
+# builds an optimised wheel (slower to build; the default is the dev profile,
+# whose dependencies are optimised, see [profile.dev.package."*"]).
 set -euo pipefail
 cd "$(dirname "$0")/.."
-# The Python package (docs/python.md): build the wheel with maturin, install
-# it in a fresh virtual environment, run python/tests and execute the notebook.
-# PABOC_WHEEL_PROFILE=release builds an optimised wheel (slower to build).
 py_start=$(date +%s)
-venv="$(mktemp -d)/venv"
+target="${CARGO_TARGET_DIR:-$PWD/target}"
+scratch="$(mktemp -d)"
+trap 'rm -rf "$scratch"' EXIT
+venv="$scratch/venv"
 python3 -m venv "$venv"
 "$venv/bin/python" -m pip install --quiet --upgrade pip
 "$venv/bin/python" -m pip install --quiet -r python/requirements.txt
-rm -rf target/wheels
+# The CLI binary the agreement tests compare against (already built by
+# `cargo test`; this is a no-op then).
+cargo build --locked -p paboc-cli --bin paboc
 "$venv/bin/maturin" build --locked --profile "${PABOC_WHEEL_PROFILE:-dev}" \
-    --manifest-path crates/python/Cargo.toml --out target/wheels --interpreter "$venv/bin/python"
-"$venv/bin/python" -m pip install --quiet target/wheels/paboc-*.whl
-PABOC_BIN="$PWD/target/debug/paboc" "$venv/bin/python" -m pytest -q python/tests
+    --manifest-path crates/python/Cargo.toml --out "$scratch/wheels" --interpreter "$venv/bin/python"
+"$venv/bin/python" -m pip install --quiet "$scratch"/wheels/paboc-*.whl
+# From outside the source tree, so that `import paboc` is the installed wheel.
+(cd "$scratch" && PABOC_BIN="$target/debug/paboc" "$venv/bin/python" -m pytest -q -p no:cacheprovider "$OLDPWD/python/tests")
 MPLBACKEND=Agg "$venv/bin/python" python/run_notebook.py docs/notebooks/paper.ipynb
 echo "python package: wheel + pytest + notebook took $(( $(date +%s) - py_start )) s"

@@ -12,7 +12,9 @@ def test_check_paper_holds():
     assert rep.ok and rep.failures == []
     assert isinstance(rep, dict) and rep["n_followers"] == 6
     groups = rep["bipartition"]
-    assert isinstance(groups, list) and sorted(groups[0] + groups[1]) == list(range(6))
+    # Follower labels (1-based), as in `paboc check --json`: {1, 2, 5} / {3, 4, 6}.
+    assert isinstance(groups, list) and sorted(groups[0] + groups[1]) == list(range(1, 7))
+    assert sorted(map(sorted, groups)) == [[1, 2, 5], [3, 4, 6]]
     assert rep["imbalance_witness"] is None
 
 

@@ -38,8 +38,14 @@ def test_response_shapes(paper_run):
     with pytest.raises(KeyError):
         r.signal("nonsense")
     s = r.summary
-    assert s["protocol"] == "proposed" and len(s["phases"]) == 4
-    assert len(s["final_dist"]) == 6
+    # The scenario's four windows, then the whole run, whose maxima are the windows' maxima.
+    assert s["protocol"] == "proposed" and len(s["phases"]) == 5
+    whole = s["phases"][-1]
+    assert whole["name"] == "whole run" and whole["rows"] == T
+    assert whole["max_dist"] == max(p["max_dist"] for p in s["phases"][:-1])
+    assert whole["max_dist"] == r.signal("dist").max()
+    assert s["final_dist"]["followers"] == [1, 2, 3, 4, 5, 6]
+    assert np.allclose(s["final_dist"]["values"], [r.signal("dist", follower=i)[-1] for i in range(1, 7)])
 
 
 def test_summary_equals_cli(paper_run, run_cli, tmp_path):
@@ -52,7 +58,8 @@ def test_summary_equals_cli(paper_run, run_cli, tmp_path):
         assert (a["t0"], a["t1"], a["rows"]) == (b["t0"], b["t1"], b["rows"])
         for k in ("max_dist", "max_esy_norm"):
             assert abs(a[k] - b[k]) <= 1e-12 * max(1.0, abs(a[k])), (k, a[k], b[k])
-    assert np.allclose(cli["final_dist"], py["final_dist"], rtol=1e-12, atol=1e-15)
+    assert cli["final_dist"]["followers"] == py["final_dist"]["followers"]
+    assert np.allclose(cli["final_dist"]["values"], py["final_dist"]["values"], rtol=1e-12, atol=1e-15)
     assert cli["integrator"]["stats"] == py["integrator"]["stats"]
     assert cli["t_reached"] == py["t_reached"]
 
@@ -119,8 +126,10 @@ def test_compare_both_protocols():
     assert set(c) == {"standard", "proposed"}
     assert c["standard"].summary["protocol"] == "standard"
     # Under the attacks from t = 8 s the standard protocol leaves the hull, the proposed one less so.
-    s = c["standard"].summary["phases"][-1]["max_dist"]
-    p = c["proposed"].summary["phases"][-1]["max_dist"]
+    under = [i for i, ph in enumerate(c["standard"].summary["phases"]) if ph["t0"] == 8.0]
+    assert under, c["standard"].summary["phases"]
+    s = c["standard"].summary["phases"][under[0]]["max_dist"]
+    p = c["proposed"].summary["phases"][under[0]]["max_dist"]
     assert s is not None and p is not None and s > p
 
 

@@ -251,7 +251,9 @@ impl Scenario {
 
     /// The validated paper-kind scenario as plain Python data (matrices as lists of rows).
     fn to_dict<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
-        crate::to_py_json(py, self.paper_kind()?)
+        let v = serde_json::to_value(self.paper_kind()?)
+            .map_err(|e| PabocError::new_err(format!("serialisation: {e}")))?;
+        crate::to_py_json(py, &plain_matrices(v))
     }
 
     fn __repr__(&self) -> String {
@@ -303,4 +305,42 @@ pub fn design<'py>(py: Python<'py>, scenario: &Scenario) -> PyResult<Bound<'py, 
         out.append(dict)?;
     }
     Ok(out)
+}
+
+/// nalgebra's serde form of a matrix, `[column-major data, rows, cols]`
+/// (`cols` is `null` for a vector), rewritten as a list of rows (a vector as
+/// a flat list); everything else is unchanged. Only arrays whose data length
+/// is exactly rows · cols are taken for matrices.
+fn plain_matrices(v: serde_json::Value) -> serde_json::Value {
+    use serde_json::Value;
+    match v {
+        Value::Array(a) => {
+            if let [Value::Array(data), Value::Number(r), c] = a.as_slice()
+                && let Some(r) = r.as_u64().and_then(|r| usize::try_from(r).ok())
+                && data.iter().all(Value::is_number)
+            {
+                match c {
+                    Value::Null if data.len() == r => return Value::Array(data.clone()),
+                    Value::Number(c) => {
+                        if let Some(c) = c.as_u64().and_then(|c| usize::try_from(c).ok())
+                            && data.len() == r * c
+                        {
+                            let rows = (0..r)
+                                .map(|i| {
+                                    Value::Array((0..c).map(|j| data[j * r + i].clone()).collect())
+                                })
+                                .collect();
+                            return Value::Array(rows);
+                        }
+                    }
+                    _ => {}
+                }
+            }
+            Value::Array(a.into_iter().map(plain_matrices).collect())
+        }
+        Value::Object(o) => {
+            Value::Object(o.into_iter().map(|(k, v)| (k, plain_matrices(v))).collect())
+        }
+        other => other,
+    }
 }

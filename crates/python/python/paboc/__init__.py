@@ -337,8 +337,9 @@ def microgrid(
     """The DC-microgrid case study (``paboc microgrid``):
     ``{"conventional": TimeResponse, "proposed": TimeResponse}`` (or one of them).
 
-    Channels: ``microgrid`` (v_i, i_i, vbar_i), ``measures`` (avg_error,
-    dev_i, sharing_error), ``secondary`` (theta_i, rho_hat_i, w_i, gamma_hat_i).
+    Channels (the CLI's CSV files): ``trajectory`` (v_i, i_i, vbar_i),
+    ``metrics`` (avg_error, dev_i, sharing_error), ``secondary`` (theta_i,
+    rho_hat_i, w_i, gamma_hat_i, gamma_a_i, gamma_ol_i).
     Ctrl-C is honoured between the two controllers' runs only."""
     sc = _native(scenario) if scenario is not None else _paboc.Scenario.microgrid()
     raw = _paboc.microgrid(sc, controller, t_end, record_interval, literal)

@@ -77,8 +77,8 @@ class TimeResponse:
     channels : dict
         Every recorded channel: ``{name: (columns, t, data[T, len(columns)])}``;
         the names and columns are those of the CLI's CSV files
-        (``metrics.csv``, ``trajectory.csv``; microgrid: ``microgrid.csv``,
-        ``measures.csv``, ``secondary.csv``).
+        (``metrics.csv``, ``trajectory.csv``, and for the microgrid also
+        ``secondary.csv``).
 
     ``t, y = response`` unpacks time and outputs like python-control.
     """
@@ -90,12 +90,7 @@ class TimeResponse:
         self.channels: Dict[str, Tuple[List[str], np.ndarray, np.ndarray]] = dict(
             raw["channels"]
         )
-        for name in ("trajectory", "metrics", "microgrid"):
-            if name in self.channels:
-                self._primary = name
-                break
-        else:
-            self._primary = next(iter(self.channels))
+        self._primary = "trajectory" if "trajectory" in self.channels else next(iter(self.channels))
 
     # --- python-control style -------------------------------------------------
 
@@ -104,20 +99,16 @@ class TimeResponse:
         return self.channels[self._primary][1]
 
     def _n_followers(self) -> int:
-        n = self.summary.get("final_dist")
-        if isinstance(n, list):
-            return len(n)
+        """N: the followers (paper kind) or distributed generators (microgrid)."""
+        fd = self.summary.get("final_dist")
+        if isinstance(fd, dict):
+            return len(fd["followers"])
         return len(self.summary.get("final_bus_voltages", []))
 
     def _select(self, pred) -> Tuple[List[str], np.ndarray]:
-        for name in ("trajectory", "microgrid", self._primary):
-            if name not in self.channels:
-                continue
-            cols, _, data = self.channels[name]
-            idx = [k for k, c in enumerate(cols) if pred(c)]
-            if idx:
-                return [cols[k] for k in idx], data[:, idx].T.copy()
-        return [], np.zeros((0, len(self.time)))
+        cols, _, data = self.channels[self._primary]
+        idx = [k for k, c in enumerate(cols) if pred(c)]
+        return [cols[k] for k in idx], data[:, idx].T.copy()
 
     def _agent_prefix(self, prefix: str, leaders: bool = False):
         n = self._n_followers()
@@ -173,7 +164,8 @@ class TimeResponse:
         ``name`` is a column name or its prefix: ``"dist"`` / ``"esy_norm"``
         (metrics), ``"x"``, ``"zeta"``, ``"theta"``, ``"rho"``, ``"y"``,
         ``"esy"``, ``"u"``, ``"sent_x"``, ``"sent_zeta"`` (trajectory), or a
-        microgrid column prefix (``"v"``, ``"i"``, ``"dev"``, ``"sharing_error"``).
+        microgrid column prefix (``"v"``, ``"i"``, ``"vbar"``, ``"dev"``,
+        ``"avg_error"``, ``"sharing_error"``, ``"theta"``, ``"rho_hat"``, …).
         ``follower`` is the 1-based label i; ``leader`` the 1-based leader
         number r (label N + r). Without either, every agent's rows are stacked.
 
@@ -210,12 +202,9 @@ class TimeResponse:
         )
 
     def _channels_ordered(self):
-        for name in ("metrics", "trajectory", "microgrid", "measures", "secondary"):
-            if name in self.channels:
-                yield self.channels[name]
-        for name, ch in self.channels.items():
-            if name not in ("metrics", "trajectory", "microgrid", "measures", "secondary"):
-                yield ch
+        """metrics first, then trajectory, then the others in recording order."""
+        order = sorted(self.channels, key=lambda n: {"metrics": 0, "trajectory": 1}.get(n, 2))
+        return (self.channels[n] for n in order)
 
     # --- pandas / plots -------------------------------------------------------
 
