@@ -8,10 +8,12 @@ use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
 use clap::{Parser, Subcommand, ValueEnum};
+use paboc_regulator::FollowerDesign;
 use paboc_sim::check::{AssumptionReport, assumption_report};
 use paboc_sim::compare::compare;
 use paboc_sim::design::design_all;
 use paboc_sim::figures::run_figures;
+use paboc_sim::record::OutputLock;
 use paboc_sim::run::{RunConfig, RunResult, run};
 use paboc_sim::scenario::overrides::{Override, from_file_with, parse_with};
 use paboc_sim::scenario::{PAPER_NAME, PAPER_TOML, Protocol, Scenario};
@@ -372,6 +374,72 @@ fn record_overrides(dir: &Path, set: &[Override]) -> Result<(), Failure> {
         .map_err(|e| invalid(anyhow::anyhow!("{}: {e}", path.display())))
 }
 
+/// The designs of every follower; a design that fails is a failed check (exit code 1).
+fn designs_of(s: &Scenario) -> Result<Vec<FollowerDesign>, Failure> {
+    design_all(s).map_err(|e| Failure {
+        code: 1,
+        error: e.into(),
+    })
+}
+
+/// What `run`, `compare` and the studies set up before they start, in this
+/// order: the scenario (with its overrides), the assumption checks (`run` and
+/// `compare`), the designs, the signal handlers and the output lock (held
+/// while this value lives).
+struct Prepared {
+    s: Scenario,
+    designs: Vec<FollowerDesign>,
+    failed_checks: Vec<String>,
+    sig: Signals,
+    _lock: OutputLock,
+}
+
+/// Sets up a command writing to `out`; `checks` is `Some(allow_failed_checks)`
+/// for the commands that run the assumption checks first.
+fn prepare(
+    scenario: Option<&Path>,
+    set: &[Override],
+    checks: Option<bool>,
+    out: &Path,
+    wait_lock: bool,
+) -> Result<Prepared, Failure> {
+    let s = load(scenario, set)?;
+    let failed_checks = match checks {
+        Some(allow) => checks_first(&s, allow)?,
+        None => Vec::new(),
+    };
+    let designs = designs_of(&s)?;
+    let sig = Signals::install();
+    let lock = output::lock(out, wait_lock, &sig).map_err(invalid)?;
+    Ok(Prepared {
+        s,
+        designs,
+        failed_checks,
+        sig,
+        _lock: lock,
+    })
+}
+
+impl Prepared {
+    /// The configuration `run` and `compare` share: progress line, stop flag,
+    /// run-time warnings and the overridden failed checks.
+    fn run_config(
+        &self,
+        protocol: Protocol,
+        t_end: Option<f64>,
+        min_speed: Option<f64>,
+    ) -> RunConfig {
+        let mut cfg = RunConfig::new(protocol);
+        cfg.failed_checks = self.failed_checks.clone();
+        cfg.t_end = t_end;
+        cfg.progress = true;
+        cfg.stop = Some(self.sig.stop.clone());
+        cfg.min_speed = min_speed;
+        cfg.warn = true;
+        cfg
+    }
+}
+
 fn dispatch(cli: Cli) -> Result<u8, Failure> {
     let wait_lock = cli.wait_lock;
     match cli.command {
@@ -396,10 +464,7 @@ fn dispatch(cli: Cli) -> Result<u8, Failure> {
             json,
         } => {
             let s = load(scenario.as_deref(), &set)?;
-            let designs = design_all(&s).map_err(|e| Failure {
-                code: 1,
-                error: e.into(),
-            })?;
+            let designs = designs_of(&s)?;
             if json {
                 let followers: Vec<serde_json::Value> = s
                     .followers
@@ -464,28 +529,23 @@ fn dispatch(cli: Cli) -> Result<u8, Failure> {
             min_speed,
             allow_failed_checks,
         } => {
-            let s = load(scenario.as_deref(), &set)?;
-            let failed_checks = checks_first(&s, allow_failed_checks)?;
-            let designs = design_all(&s).map_err(|e| Failure {
-                code: 1,
-                error: e.into(),
-            })?;
-            let sig = Signals::install();
-            let _lock = output::lock(&out, wait_lock, &sig).map_err(invalid)?;
-            let mut cfg = RunConfig::new(protocol.map_or(s.simulation.protocol, Protocol::from));
-            cfg.failed_checks = failed_checks;
-            cfg.t_end = t_end;
+            let p = prepare(
+                scenario.as_deref(),
+                &set,
+                Some(allow_failed_checks),
+                &out,
+                wait_lock,
+            )?;
+            let (s, sig) = (&p.s, &p.sig);
+            let protocol = protocol.map_or(s.simulation.protocol, Protocol::from);
+            let mut cfg = p.run_config(protocol, t_end, min_speed);
             cfg.out_dir = Some(out.clone());
-            cfg.progress = true;
-            cfg.stop = Some(sig.stop.clone());
-            cfg.min_speed = min_speed;
-            cfg.warn = true;
-            let r = run(&s, &designs, &cfg).map_err(invalid)?;
+            let r = run(s, &p.designs, &cfg).map_err(invalid)?;
             record_overrides(&out, &set)?;
             if !no_figures && !sig.stopped() {
-                run_figures(&s, &r, &out).map_err(invalid)?;
+                run_figures(s, &r, &out).map_err(invalid)?;
             }
-            output::finish_set(&out, "run", &sig).map_err(invalid)?;
+            output::finish_set(&out, "run", sig).map_err(invalid)?;
             print_summary(&r);
             outln!("files written to {}", out.display());
             Ok(sig.code_or(diagnostic_code(&[&r])))
@@ -497,25 +557,19 @@ fn dispatch(cli: Cli) -> Result<u8, Failure> {
             doc,
             mask,
         } => {
-            let s = load(scenario.as_deref(), &set)?;
-            let designs = design_all(&s).map_err(|e| Failure {
-                code: 1,
-                error: e.into(),
-            })?;
-            let sig = Signals::install();
-            let _lock = output::lock(&out, wait_lock, &sig).map_err(invalid)?;
+            let p = prepare(scenario.as_deref(), &set, None, &out, wait_lock)?;
             let r = match mask {
-                Some(kind) => privacy_study_cmd::eavesdrop_mask_cmd(&s, &designs, &kind, &out),
+                Some(kind) => privacy_study_cmd::eavesdrop_mask_cmd(&p.s, &p.designs, &kind, &out),
                 None => privacy_cmd::eavesdrop_cmd(
-                    &s,
+                    &p.s,
                     scenario.as_deref(),
-                    &designs,
+                    &p.designs,
                     &out,
                     doc.as_deref(),
-                    &sig.stop,
+                    &p.sig.stop,
                 ),
             };
-            finish_study(r, &out, "eavesdrop", &sig)
+            finish_study(r, &out, "eavesdrop", &p.sig)
         }
         Command::PrivacyStudy {
             scenario,
@@ -523,22 +577,16 @@ fn dispatch(cli: Cli) -> Result<u8, Failure> {
             doc,
             kinds,
         } => {
-            let s = load(scenario.as_deref(), &[])?;
-            let designs = design_all(&s).map_err(|e| Failure {
-                code: 1,
-                error: e.into(),
-            })?;
-            let sig = Signals::install();
-            let _lock = output::lock(&out, wait_lock, &sig).map_err(invalid)?;
+            let p = prepare(scenario.as_deref(), &[], None, &out, wait_lock)?;
             let r = privacy_study_cmd::privacy_study_cmd(
-                &s,
+                &p.s,
                 scenario.as_deref(),
-                &designs,
+                &p.designs,
                 &out,
                 doc.as_deref(),
                 kinds.as_deref(),
             );
-            finish_study(r, &out, "privacy-study", &sig)
+            finish_study(r, &out, "privacy-study", &p.sig)
         }
         Command::Envelope {
             scenario,
@@ -546,22 +594,16 @@ fn dispatch(cli: Cli) -> Result<u8, Failure> {
             out,
             doc,
         } => {
-            let s = load(scenario.as_deref(), &set)?;
-            let designs = design_all(&s).map_err(|e| Failure {
-                code: 1,
-                error: e.into(),
-            })?;
-            let sig = Signals::install();
-            let _lock = output::lock(&out, wait_lock, &sig).map_err(invalid)?;
+            let p = prepare(scenario.as_deref(), &set, None, &out, wait_lock)?;
             let r = privacy_cmd::envelope_cmd(
-                &s,
+                &p.s,
                 scenario.as_deref(),
-                &designs,
+                &p.designs,
                 &out,
                 doc.as_deref(),
-                &sig.stop,
+                &p.sig.stop,
             );
-            finish_study(r, &out, "envelope", &sig)
+            finish_study(r, &out, "envelope", &p.sig)
         }
         Command::Microgrid {
             scenario,
@@ -595,30 +637,23 @@ fn dispatch(cli: Cli) -> Result<u8, Failure> {
             min_speed,
             allow_failed_checks,
         } => {
-            let s = load(scenario.as_deref(), &set)?;
-            let failed_checks = checks_first(&s, allow_failed_checks)?;
-            let designs = design_all(&s).map_err(|e| Failure {
-                code: 1,
-                error: e.into(),
-            })?;
-            let sig = Signals::install();
-            let _lock = output::lock(&out, wait_lock, &sig).map_err(invalid)?;
-            let mut cfg = RunConfig::new(Protocol::Proposed);
-            cfg.failed_checks = failed_checks;
-            cfg.t_end = t_end;
-            cfg.progress = true;
-            cfg.stop = Some(sig.stop.clone());
-            cfg.min_speed = min_speed;
-            cfg.warn = true;
-            let c = compare(&s, &designs, &cfg, Some(&out), !no_figures).map_err(invalid)?;
+            let p = prepare(
+                scenario.as_deref(),
+                &set,
+                Some(allow_failed_checks),
+                &out,
+                wait_lock,
+            )?;
+            let cfg = p.run_config(Protocol::Proposed, t_end, min_speed);
+            let c = compare(&p.s, &p.designs, &cfg, Some(&out), !no_figures).map_err(invalid)?;
             for sub in ["standard", "proposed"] {
                 record_overrides(&out.join(sub), &set)?;
             }
-            output::finish_set(&out, "compare", &sig).map_err(invalid)?;
+            output::finish_set(&out, "compare", &p.sig).map_err(invalid)?;
             print_summary(&c.standard);
             print_summary(&c.proposed);
             outln!("files written to {}", out.display());
-            Ok(sig.code_or(diagnostic_code(&[&c.standard, &c.proposed])))
+            Ok(p.sig.code_or(diagnostic_code(&[&c.standard, &c.proposed])))
         }
         Command::Bench {
             peer,

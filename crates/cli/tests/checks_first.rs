@@ -3,28 +3,37 @@
 //! integrating, with the file location; no `Some(..)` in messages.
 
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+use std::process::Output;
 
-fn paboc() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_paboc"))
-}
+mod common;
+use common::{paboc, text};
 
 fn tmp(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("paboc-checks-first-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).expect("temp dir");
-    d
+    common::tmp("paboc-checks-first", name)
 }
 
-fn variant(dir: &Path, from: &[(&str, &str)]) -> PathBuf {
-    let mut src = paboc_sim::scenario::PAPER_TOML.to_owned();
-    for (a, b) in from {
-        assert!(src.contains(a), "paper.toml has {a}");
-        src = src.replacen(a, b, 1);
-    }
-    let p = dir.join("scenario.toml");
-    std::fs::write(&p, src).unwrap();
-    p
+fn variant(dir: &Path, edits: &[(&str, &str)]) -> PathBuf {
+    common::paper_variant(&dir.join("scenario.toml"), edits)
+}
+
+/// `paboc CMD SCENARIO --t-end 0.2 --no-figures --out DIR/out`, which the
+/// checks must refuse with exit code 1; returns the output and its text.
+fn refused(cmd: &str, dir: &Path, scenario: &Path) -> (Output, String) {
+    let o = paboc()
+        .args([
+            cmd,
+            scenario.to_str().unwrap(),
+            "--t-end",
+            "0.2",
+            "--no-figures",
+            "--out",
+        ])
+        .arg(dir.join("out"))
+        .output()
+        .unwrap();
+    let t = text(&o);
+    assert_eq!(o.status.code(), Some(1), "{t}");
+    (o, t)
 }
 
 fn unbalanced(dir: &Path) -> PathBuf {
@@ -48,32 +57,11 @@ fn unreachable(dir: &Path) -> PathBuf {
     )
 }
 
-fn text(o: &Output) -> String {
-    format!(
-        "{}{}",
-        String::from_utf8_lossy(&o.stdout),
-        String::from_utf8_lossy(&o.stderr)
-    )
-}
-
 #[test]
 fn run_refuses_an_unbalanced_graph_naming_the_witness() {
     let d = tmp("unbalanced");
     let s = unbalanced(&d);
-    let o = paboc()
-        .args([
-            "run",
-            s.to_str().unwrap(),
-            "--t-end",
-            "0.2",
-            "--no-figures",
-            "--out",
-        ])
-        .arg(d.join("out"))
-        .output()
-        .unwrap();
-    let t = text(&o);
-    assert_eq!(o.status.code(), Some(1), "{t}");
+    let (_, t) = refused("run", &d, &s);
     assert!(
         t.contains("[FAIL] Definition 1 (structural balance)"),
         "{t}"
@@ -90,20 +78,7 @@ fn run_refuses_an_unbalanced_graph_naming_the_witness() {
 fn compare_refuses_an_unreachable_follower() {
     let d = tmp("unreachable");
     let s = unreachable(&d);
-    let o = paboc()
-        .args([
-            "compare",
-            s.to_str().unwrap(),
-            "--t-end",
-            "0.2",
-            "--no-figures",
-            "--out",
-        ])
-        .arg(d.join("out"))
-        .output()
-        .unwrap();
-    let t = text(&o);
-    assert_eq!(o.status.code(), Some(1), "{t}");
+    let (_, t) = refused("compare", &d, &s);
     assert!(t.contains("[FAIL] Assumption 1"), "{t}");
     assert!(
         t.contains("followers [1]") || t.contains("followers {1}"),

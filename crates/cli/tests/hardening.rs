@@ -3,12 +3,12 @@
 //! files, and the outputs are read back by an independent (Python) reader.
 
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+use std::process::Command;
 
 use paboc_sim::scenario::PAPER_TOML;
 
 mod common;
-use common::paboc;
+use common::{paboc, text};
 
 fn tmp(name: &str) -> PathBuf {
     common::tmp("paboc-hardening", name)
@@ -33,22 +33,8 @@ fn run_ok(scenario: &Path, out: &Path) -> String {
 /// The paper scenario with `from` replaced (once) by `to`, written to a temp file.
 fn mutated(name: &str, edits: &[(&str, &str)]) -> (PathBuf, PathBuf) {
     let d = tmp(name);
-    let mut src = PAPER_TOML.to_owned();
-    for (from, to) in edits {
-        assert!(src.contains(from), "paper.toml has no {from:?}");
-        src = src.replacen(from, to, 1);
-    }
-    let f = d.join(format!("{name}.toml"));
-    std::fs::write(&f, src).expect("write");
+    let f = common::paper_variant(&d.join(format!("{name}.toml")), edits);
     (d, f)
-}
-
-fn text(o: &Output) -> String {
-    format!(
-        "{}\n{}",
-        String::from_utf8_lossy(&o.stdout),
-        String::from_utf8_lossy(&o.stderr)
-    )
 }
 
 fn rejected_at_parse(name: &str, edit: (&str, &str), field: &str, line: usize) {
@@ -282,18 +268,8 @@ fn exp_theta_overflow_stops_with_a_clear_message() {
 #[cfg(unix)]
 #[test]
 fn ctrl_c_finishes_the_files() {
-    // Without attacks the literal compensator chatters and the adaptive
-    // integrator crawls: a 1000 s horizon takes far longer than the test.
-    let start = PAPER_TOML.find("[[attack]]").expect("attacks");
-    let end = PAPER_TOML.find("[simulation]").expect("simulation");
-    let src = format!("{}{}", &PAPER_TOML[..start], &PAPER_TOML[end..]).replacen(
-        "t_end = 20.0",
-        "t_end = 1000.0",
-        1,
-    );
     let d = tmp("ctrlc");
-    let f = d.join("long.toml");
-    std::fs::write(&f, src).expect("write");
+    let f = common::long_scenario(&d);
     let out = d.join("out");
     let child = paboc()
         .arg("run")

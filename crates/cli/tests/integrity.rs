@@ -9,38 +9,11 @@ use std::time::{Duration, Instant};
 
 use paboc_sim::scenario::PAPER_TOML;
 
-fn paboc() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_paboc"))
-}
+mod common;
+use common::{long_scenario, paboc, text};
 
 fn tmp(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("paboc-integrity-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).expect("temp dir");
-    d
-}
-
-fn text(o: &Output) -> String {
-    format!(
-        "{}\n{}",
-        String::from_utf8_lossy(&o.stdout),
-        String::from_utf8_lossy(&o.stderr)
-    )
-}
-
-/// The paper scenario without attacks and with a long horizon: the literal
-/// compensator chatters and the run crawls, far longer than any test.
-fn long_scenario(d: &Path) -> PathBuf {
-    let start = PAPER_TOML.find("[[attack]]").expect("attacks");
-    let end = PAPER_TOML.find("[simulation]").expect("simulation");
-    let src = format!("{}{}", &PAPER_TOML[..start], &PAPER_TOML[end..]).replacen(
-        "t_end = 20.0",
-        "t_end = 1000.0",
-        1,
-    );
-    let f = d.join("long.toml");
-    std::fs::write(&f, src).expect("write");
-    f
+    common::tmp("paboc-integrity", name)
 }
 
 fn spawn_run(scenario: &Path, out: &Path) -> Child {

@@ -6,15 +6,11 @@
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
-fn paboc() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_paboc"))
-}
+mod common;
+use common::paboc;
 
 fn tmp(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("paboc-report-test-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).expect("temp dir");
-    d
+    common::tmp("paboc-report-test", name)
 }
 
 fn ok(c: &mut Command) -> String {

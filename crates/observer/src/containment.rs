@@ -2,6 +2,7 @@
 //! masked form ξ̆ᵢ (eq. 21).
 
 use crate::ObserverError;
+use crate::error::check_len;
 use paboc_graph::SignedDigraph;
 
 /// Computes follower `i`'s neighbourhood bipartite state containment error
@@ -50,20 +51,9 @@ pub fn containment_error(
             got: 0,
         });
     }
-    let check = |what, expected: usize, got: usize| {
-        if expected == got {
-            Ok(())
-        } else {
-            Err(ObserverError::DimensionMismatch {
-                what,
-                expected,
-                got,
-            })
-        }
-    };
-    check("followers_sent (N*l)", n * l, followers_sent.len())?;
-    check("leaders_sent (M*l)", m * l, leaders_sent.len())?;
-    check("containment error output (l)", l, out.len())?;
+    check_len("followers_sent (N*l)", n * l, followers_sent.len())?;
+    check_len("leaders_sent (M*l)", m * l, leaders_sent.len())?;
+    check_len("containment error output (l)", l, out.len())?;
 
     let mut degree = 0.0;
     out.fill(0.0);

@@ -88,3 +88,35 @@ pub enum ObserverError {
         xi: f64,
     },
 }
+
+/// `Ok` when a length `got` is the `expected` one, else
+/// [`ObserverError::DimensionMismatch`] naming `what`.
+pub(crate) fn check_len(
+    what: &'static str,
+    expected: usize,
+    got: usize,
+) -> Result<(), ObserverError> {
+    if expected == got {
+        Ok(())
+    } else {
+        Err(ObserverError::DimensionMismatch {
+            what,
+            expected,
+            got,
+        })
+    }
+}
+
+/// `value` when it is finite and > 0, else [`ObserverError::InvalidParameter`]
+/// naming the parameter.
+pub(crate) fn positive(name: &'static str, value: f64) -> Result<f64, ObserverError> {
+    if value.is_finite() && value > 0.0 {
+        Ok(value)
+    } else {
+        Err(ObserverError::InvalidParameter {
+            name,
+            value,
+            requirement: "> 0 and finite",
+        })
+    }
+}

@@ -2,6 +2,7 @@
 //! transmits instead of its true state.
 
 use crate::ObserverError;
+use crate::error::{check_len, positive};
 
 /// A privacy mask h(t, x): the value a sender transmits at time t in place of
 /// its true state x.
@@ -39,30 +40,6 @@ impl<M: Mask + ?Sized> Mask for Box<M> {
     }
     fn apply(&self, t: f64, x: &[f64], aux: f64, out: &mut [f64]) -> Result<(), ObserverError> {
         (**self).apply(t, x, aux, out)
-    }
-}
-
-fn check_len(what: &'static str, expected: usize, got: usize) -> Result<(), ObserverError> {
-    if expected == got {
-        Ok(())
-    } else {
-        Err(ObserverError::DimensionMismatch {
-            what,
-            expected,
-            got,
-        })
-    }
-}
-
-fn positive(name: &'static str, value: f64) -> Result<f64, ObserverError> {
-    if value.is_finite() && value > 0.0 {
-        Ok(value)
-    } else {
-        Err(ObserverError::InvalidParameter {
-            name,
-            value,
-            requirement: "> 0 and finite",
-        })
     }
 }
 

@@ -1,6 +1,7 @@
 //! The resilient and standard (eq. 31) distributed observers.
 
 use crate::ObserverError;
+use crate::error::check_len;
 use nalgebra::DMatrix;
 
 pub use paboc_numeric::exp_times;
@@ -8,18 +9,6 @@ pub use paboc_numeric::exp_times;
 /// Dimension up to which [`DistributedObserver::step`] keeps its RK4 stages
 /// on the stack; larger observers fall back to one heap allocation per step.
 pub const STACK_DIM: usize = 32;
-
-fn check_len(what: &'static str, expected: usize, got: usize) -> Result<(), ObserverError> {
-    if expected == got {
-        Ok(())
-    } else {
-        Err(ObserverError::DimensionMismatch {
-            what,
-            expected,
-            got,
-        })
-    }
-}
 
 fn check_finite(what: &'static str, v: &[f64]) -> Result<(), ObserverError> {
     match paboc_numeric::first_non_finite(v) {

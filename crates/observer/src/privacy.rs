@@ -21,6 +21,7 @@
 
 use paboc_numeric::SplitMix64;
 
+use crate::error::{check_len, positive};
 use crate::{FollowerMask, LeaderMask, Mask, ObserverError};
 
 /// Largest mask dimension the noise mask supports (its e^{Sτ}w is evaluated
@@ -70,30 +71,6 @@ pub fn secret_follower_mask(
     let phi = rng.range(0.4 * phi_max, phi_max);
     let sigma = rng.range(0.1, 0.6);
     FollowerMask::new(phi, sigma, draw_offset(&mut rng, dim))
-}
-
-fn positive(name: &'static str, value: f64) -> Result<f64, ObserverError> {
-    if value.is_finite() && value > 0.0 {
-        Ok(value)
-    } else {
-        Err(ObserverError::InvalidParameter {
-            name,
-            value,
-            requirement: "> 0 and finite",
-        })
-    }
-}
-
-fn check_len(what: &'static str, expected: usize, got: usize) -> Result<(), ObserverError> {
-    if expected == got {
-        Ok(())
-    } else {
-        Err(ObserverError::DimensionMismatch {
-            what,
-            expected,
-            got,
-        })
-    }
 }
 
 /// One damped oscillation a·e^{−λt}·cos(ωt + ψ).

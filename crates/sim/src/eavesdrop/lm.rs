@@ -113,17 +113,7 @@ fn descend(
         }
         let jtj = jac.transpose() * &jac;
         let g = jac.transpose() * &r;
-        let mut improved = false;
-        for _ in 0..30 {
-            let mut a = jtj.clone();
-            for d in 0..np {
-                a[(d, d)] += lambda * jtj[(d, d)].max(1e-12);
-            }
-            let Some(ch) = a.cholesky() else {
-                lambda *= 10.0;
-                continue;
-            };
-            let step = -ch.solve(&g);
+        let accepted = damped_step(&jtj, &g, &mut lambda, |step| {
             let cand: Vec<f64> = p.iter().zip(step.iter()).map(|(a, b)| a + b).collect();
             let cc = eval(f, &cand, &mut rc);
             if cc < cost {
@@ -132,23 +122,54 @@ fn descend(
                 p = cand;
                 cost = cc;
                 std::mem::swap(&mut r, &mut rc);
-                lambda = (lambda / 3.0).max(1e-15);
-                improved = true;
-                if small {
-                    return (p, cost, it);
-                }
-                break;
+                Some(small)
+            } else {
+                None
             }
-            lambda *= 4.0;
-            if lambda > 1e16 {
-                break;
-            }
-        }
-        if !improved {
-            break;
+        });
+        match accepted {
+            Some(true) => return (p, cost, it),
+            Some(false) => {}
+            None => break,
         }
     }
     (p, cost, it)
+}
+
+/// One Levenberg–Marquardt damping search with Marquardt's scaling: up to 30
+/// trial steps δ solving (JᵀJ + λ·diag(max(JᵀJ_dd, 10⁻¹²)))·δ = −g, λ ×10
+/// when the matrix is not positive definite, ×4 after a rejected step
+/// (giving up above 10¹⁶) and ÷3 (floor 10⁻¹⁵) after an accepted one.
+/// `try_step(δ)` evaluates p + δ and, when that lowers the cost, takes it and
+/// returns `Some(small)` (`small`: the step met the caller's relative-step
+/// stop); `None` rejects it. Returns `try_step`'s answer for the accepted step,
+/// `None` when no step was accepted.
+pub(super) fn damped_step(
+    jtj: &DMatrix<f64>,
+    g: &DVector<f64>,
+    lambda: &mut f64,
+    mut try_step: impl FnMut(&DVector<f64>) -> Option<bool>,
+) -> Option<bool> {
+    for _ in 0..30 {
+        let mut a = jtj.clone();
+        for d in 0..jtj.nrows() {
+            a[(d, d)] += *lambda * jtj[(d, d)].max(1e-12);
+        }
+        let Some(ch) = a.cholesky() else {
+            *lambda *= 10.0;
+            continue;
+        };
+        let step = -ch.solve(g);
+        if let Some(small) = try_step(&step) {
+            *lambda = (*lambda / 3.0).max(1e-15);
+            return Some(small);
+        }
+        *lambda *= 4.0;
+        if *lambda > 1e16 {
+            break;
+        }
+    }
+    None
 }
 
 /// Multi-start fit: one descent from each start (the caller seeds them),

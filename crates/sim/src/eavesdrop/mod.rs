@@ -238,38 +238,23 @@ fn levenberg_marquardt(
         it += 1;
         let jtj = jac.transpose() * &jac;
         let g = jac.transpose() * &r;
-        let mut improved = false;
-        for _ in 0..30 {
-            let mut a = jtj.clone();
-            for d in 0..np {
-                a[(d, d)] += lambda * jtj[(d, d)].max(1e-12);
-            }
-            let Some(ch) = a.cholesky() else {
-                lambda *= 10.0;
-                continue;
-            };
-            let step = -ch.solve(&g);
-            let cand = &p + &step;
+        let accepted = lm::damped_step(&jtj, &g, &mut lambda, |step| {
+            let cand = &p + step;
             let rc = residuals(&cand, phis, times, data, None);
             let cc = 0.5 * rc.norm_squared();
             if cc.is_finite() && cc < cost {
                 let small = step.norm() <= 1e-12 * (1.0 + p.norm());
                 p = cand;
                 cost = cc;
-                lambda = (lambda / 3.0).max(1e-15);
-                improved = true;
-                if small {
-                    return (p, cost, it);
-                }
-                break;
+                Some(small)
+            } else {
+                None
             }
-            lambda *= 4.0;
-            if lambda > 1e16 {
-                break;
-            }
-        }
-        if !improved {
-            break;
+        });
+        match accepted {
+            Some(true) => return (p, cost, it),
+            Some(false) => {}
+            None => break,
         }
         r = residuals(&p, phis, times, data, Some(&mut jac));
     }

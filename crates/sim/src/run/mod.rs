@@ -22,17 +22,18 @@ use serde::Serialize;
 
 use crate::SimError;
 use crate::closed_loop::{ClosedLoop, Layout};
-use crate::driver::{
-    Control, DriverOutcome, DriverSettings, PrecisionProbe, Probe, StallProbe, drive,
-};
-use crate::hull::HullProjector;
+use crate::driver::{DriverSettings, PrecisionProbe, Probe, StallProbe, drive};
 use crate::integrate::{Method, RosenbrockScheme, Stats};
-use crate::metrics::containment_error_output;
 use crate::record::{
     ChannelSpec, CsvMcapRecorder, DataKind, McapExtras, MemoryRecorder, Progress, Recorder,
     RunMeta, units_block, write_json_atomic,
 };
 use crate::scenario::{IntegratorMethod, Protocol, Scenario};
+
+mod meter;
+
+pub(crate) use meter::ProgressProbe;
+use meter::{Meter, nearest_row, phase, phase_name, window_max};
 
 /// Settings of one run beyond the scenario's.
 #[derive(Debug, Clone)]
@@ -194,264 +195,6 @@ impl RunResult {
                 .filter_map(|i| ch.column(&format!("dist_{i}")).map(|c| c[k]))
                 .collect(),
         )
-    }
-}
-
-fn nearest_row(ts: &[f64], t: f64) -> Option<usize> {
-    ts.iter()
-        .enumerate()
-        .min_by(|a, b| (a.1 - t).abs().total_cmp(&(b.1 - t).abs()))
-        .map(|(k, _)| k)
-}
-
-/// (max over columns starting with `prefix` and rows in [t0, t1], rows counted).
-fn window_max(mem: &MemoryRecorder, prefix: &str, t0: f64, t1: f64) -> (Option<f64>, usize) {
-    let Some(ch) = mem.channel("metrics") else {
-        return (None, 0);
-    };
-    let rows: Vec<usize> = (0..ch.t.len())
-        .filter(|&k| ch.t[k] >= t0 - 1e-12 && ch.t[k] <= t1 + 1e-12)
-        .collect();
-    let mut best: Option<f64> = None;
-    for (c, name) in ch.spec.columns.iter().enumerate() {
-        if !name.starts_with(prefix) {
-            continue;
-        }
-        for &k in &rows {
-            let v = ch.columns[c][k];
-            // NaN (a non-finite output) counts as infinitely far.
-            let v = if v.is_nan() { f64::INFINITY } else { v };
-            best = Some(best.map_or(v, |b: f64| b.max(v)));
-        }
-    }
-    (best, rows.len())
-}
-
-/// Measures e^s_y and the hull distance at record times, and writes rows.
-struct Meter {
-    memory: MemoryRecorder,
-    disk: Option<Box<dyn Recorder>>,
-    hull: HullProjector,
-    n: usize,
-    m: usize,
-    l: usize,
-    z: usize,
-    y_followers: Vec<f64>,
-    y_leaders: Vec<f64>,
-    esy: Vec<f64>,
-    leaders_sent: Vec<f64>,
-    followers_sent: Vec<f64>,
-    u: Vec<f64>,
-    metrics_row: Vec<f64>,
-    traj_row: Vec<f64>,
-    trajectory: bool,
-    cols: Vec<String>,
-}
-
-impl Meter {
-    fn new(model: &ClosedLoop, z: usize, trajectory: bool) -> Result<Meter, SimError> {
-        let lay = model.layout().clone();
-        let (n, m, l) = (lay.n_followers, lay.n_leaders, lay.l);
-        let hull = HullProjector::new(z, 2 * m)?;
-        let max_m = (0..n).map(|i| model.n_inputs(i)).max().unwrap_or(0);
-        let mut meter = Meter {
-            memory: MemoryRecorder::new(),
-            disk: None,
-            hull,
-            n,
-            m,
-            l,
-            z,
-            y_followers: vec![0.0; n * z],
-            y_leaders: vec![0.0; m * z],
-            esy: vec![0.0; n * z],
-            leaders_sent: vec![0.0; m * l],
-            followers_sent: vec![0.0; n * l],
-            u: vec![0.0; max_m],
-            metrics_row: vec![0.0; 2 * n],
-            traj_row: Vec::new(),
-            trajectory,
-            cols: Vec::new(),
-        };
-        meter.cols = meter.columns_of(model);
-        meter.traj_row = vec![0.0; meter.cols.len()];
-        Ok(meter)
-    }
-
-    fn metrics_columns(&self) -> Vec<String> {
-        let mut c: Vec<String> = (1..=self.n).map(|i| format!("esy_norm_{i}")).collect();
-        c.extend((1..=self.n).map(|i| format!("dist_{i}")));
-        c
-    }
-
-    fn trajectory_columns(&self) -> Vec<String> {
-        self.cols.clone()
-    }
-
-    fn columns_of(&self, model: &ClosedLoop) -> Vec<String> {
-        let lay = model.layout();
-        let n = self.n;
-        let mut c = Vec::new();
-        for i in 0..n {
-            for k in 0..lay.x_range(i).len() {
-                c.push(format!("x_{}_{}", i + 1, k + 1));
-            }
-        }
-        for i in 0..n {
-            for k in 0..self.l {
-                c.push(format!("zeta_{}_{}", i + 1, k + 1));
-            }
-        }
-        c.extend((1..=n).map(|i| format!("theta_{i}")));
-        c.extend((1..=n).map(|i| format!("rho_{i}")));
-        for r in 0..self.m {
-            for k in 0..self.l {
-                c.push(format!("x_{}_{}", n + r + 1, k + 1));
-            }
-        }
-        for i in 0..n {
-            for k in 0..self.z {
-                c.push(format!("y_{}_{}", i + 1, k + 1));
-            }
-        }
-        for r in 0..self.m {
-            for k in 0..self.z {
-                c.push(format!("y_{}_{}", n + r + 1, k + 1));
-            }
-        }
-        for i in 0..n {
-            for k in 0..self.z {
-                c.push(format!("esy_{}_{}", i + 1, k + 1));
-            }
-        }
-        for i in 0..n {
-            for k in 0..model.n_inputs(i) {
-                c.push(format!("u_{}_{}", i + 1, k + 1));
-            }
-        }
-        for r in 0..self.m {
-            for k in 0..self.l {
-                c.push(format!("sent_x_{}_{}", n + r + 1, k + 1));
-            }
-        }
-        for i in 0..n {
-            for k in 0..self.l {
-                c.push(format!("sent_zeta_{}_{}", i + 1, k + 1));
-            }
-        }
-        // The attacks and the compensator's estimate (crate::record::units).
-        for (prefix, per) in [("gamma_a", false), ("gamma_ol", true), ("gamma_hat", false)] {
-            for i in 0..n {
-                let dim = if per { self.l } else { model.n_inputs(i) };
-                for k in 0..dim {
-                    c.push(format!("{prefix}_{}_{}", i + 1, k + 1));
-                }
-            }
-        }
-        c
-    }
-
-    /// Computes outputs, e^s_y and distances at (t, y) into the rows.
-    fn measure(&mut self, model: &ClosedLoop, t: f64, y: &[f64]) -> Result<(), SimError> {
-        let lay = model.layout();
-        let (n, m, z) = (self.n, self.m, self.z);
-        for i in 0..n {
-            model.output(i, y, &mut self.y_followers[i * z..(i + 1) * z]);
-        }
-        let r_mat = model.exosystem().r();
-        for r in 0..m {
-            let xr = &y[lay.leader_range(r)];
-            for a in 0..z {
-                self.y_leaders[r * z + a] = (0..xr.len()).map(|b| r_mat[(a, b)] * xr[b]).sum();
-            }
-        }
-        let graph = model.graph();
-        for i in 0..n {
-            containment_error_output(
-                graph.in_neighbours(i),
-                graph.pinning_of(i),
-                i,
-                &self.y_followers,
-                &self.y_leaders,
-                z,
-                &mut self.esy[i * z..(i + 1) * z],
-            )?;
-            let e = &self.esy[i * z..(i + 1) * z];
-            self.metrics_row[i] = e.iter().map(|v| v * v).sum::<f64>().sqrt();
-            let yi = &self.y_followers[i * z..(i + 1) * z];
-            self.metrics_row[n + i] = if yi.iter().chain(&self.y_leaders).all(|v| v.is_finite()) {
-                self.hull
-                    .symmetric_hull_distance(&self.y_leaders, yi)?
-                    .distance
-            } else {
-                f64::NAN
-            };
-        }
-        if self.trajectory {
-            model.transmissions(t, y, &mut self.leaders_sent, &mut self.followers_sent)?;
-            let mut k = 0;
-            let mut push = |row: &mut Vec<f64>, vals: &[f64]| {
-                row[k..k + vals.len()].copy_from_slice(vals);
-                k += vals.len();
-            };
-            let row = &mut self.traj_row;
-            push(row, &y[..lay.leaders]);
-            push(row, &y[lay.leader_block()]);
-            push(row, &self.y_followers);
-            push(row, &self.y_leaders);
-            push(row, &self.esy);
-            for i in 0..n {
-                let mi = model.n_inputs(i);
-                model.control_of(i, t, y, &mut self.u[..mi])?;
-                push(row, &self.u[..mi]);
-            }
-            push(row, &self.leaders_sent);
-            push(row, &self.followers_sent);
-            // γᵃ (Σ mᵢ columns), γᴼᴸ (N·l) and γ̂ (Σ mᵢ), written in place: one
-            // evaluation of follower i's attacks fills both attack blocks.
-            let m_total: usize = (0..n).map(|i| model.n_inputs(i)).sum();
-            let l = self.l;
-            let (mut ka, mut ko) = (k, k + m_total);
-            let mut kh = ko + n * l;
-            for i in 0..n {
-                let mi = model.n_inputs(i);
-                let (head, tail) = row.split_at_mut(ko);
-                model.attack_values(i, t, &mut head[ka..ka + mi], &mut tail[..l]);
-                model.compensation_of(i, t, y, &mut row[kh..kh + mi])?;
-                ka += mi;
-                ko += l;
-                kh += mi;
-            }
-        }
-        Ok(())
-    }
-}
-
-impl Probe<ClosedLoop> for Meter {
-    fn record(&mut self, model: &ClosedLoop, t: f64, y: &[f64]) -> Result<Control, SimError> {
-        self.measure(model, t, y)?;
-        // A row with a non-finite e^s_y (an overflow in the measure itself) is
-        // not recorded: the run ends before it (NaN distances mark outputs
-        // that are not finite and are never produced from a finite state).
-        if let Some(k) = self.metrics_row[..self.n]
-            .iter()
-            .position(|v| !v.is_finite())
-        {
-            return Ok(Control::Stop(RunStatus::NonFinite {
-                message: format!("e^s_y of follower {} is not finite at t = {t}", k + 1),
-            }));
-        }
-        self.memory.record(0, t, &self.metrics_row)?;
-        if let Some(d) = self.disk.as_mut() {
-            d.record(0, t, &self.metrics_row)?;
-        }
-        if self.trajectory {
-            self.memory.record(1, t, &self.traj_row)?;
-            if let Some(d) = self.disk.as_mut() {
-                d.record(1, t, &self.traj_row)?;
-            }
-        }
-        Ok(Control::Continue)
     }
 }
 
@@ -1016,24 +759,6 @@ fn check_output_size(
     Ok(())
 }
 
-/// Forwards the simulated time to the progress line.
-pub(crate) struct ProgressProbe(pub(crate) Progress, pub(crate) f64);
-
-impl<M> Probe<M> for ProgressProbe {
-    fn start(&mut self, _model: &M, t0: f64, _y0: &[f64]) -> Result<(), SimError> {
-        self.1 = t0;
-        Ok(())
-    }
-    fn record(&mut self, _model: &M, t: f64, _y: &[f64]) -> Result<Control, SimError> {
-        self.0.update(t - self.1);
-        Ok(Control::Continue)
-    }
-    fn finish(&mut self, _model: &M, _outcome: &DriverOutcome) -> Result<(), SimError> {
-        self.0.finish();
-        Ok(())
-    }
-}
-
 /// Units of the quantities of `summary.json` (the `units.quantities` block).
 const SUMMARY_UNITS: &[(&str, &str)] = &[
     ("t_end", "s"),
@@ -1045,30 +770,6 @@ const SUMMARY_UNITS: &[(&str, &str)] = &[
     ("phases.max_esy_norm", "1"),
     ("final_dist.values", "1"),
 ];
-
-/// A phase's name from its window and the first attack onset.
-fn phase_name(t0: f64, t1: f64, onset: Option<f64>) -> String {
-    let span = format!("t ∈ [{t0}, {t1}] s");
-    match onset {
-        Some(o) if t1 <= o => format!("before the attacks, {span}"),
-        Some(o) if t0 >= o => format!("under attack, {span}"),
-        Some(_) => format!("across the attack onset, {span}"),
-        None => span,
-    }
-}
-
-fn phase(memory: &MemoryRecorder, name: String, t0: f64, t1: f64) -> PhaseSummary {
-    let (max_dist, rows) = window_max(memory, "dist_", t0, t1);
-    let (max_esy_norm, _) = window_max(memory, "esy_norm_", t0, t1);
-    PhaseSummary {
-        name,
-        t0,
-        t1,
-        rows,
-        max_dist,
-        max_esy_norm,
-    }
-}
 
 /// Writes `summary.json` atomically.
 ///
