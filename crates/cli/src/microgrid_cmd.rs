@@ -5,17 +5,6 @@
 
 use std::path::{Path, PathBuf};
 
-/// `println!` that exits with code 2 instead of panicking on a closed stdout
-/// (files are written before anything is printed).
-macro_rules! outln {
-    ($($t:tt)*) => {{
-        use std::io::Write as _;
-        if writeln!(std::io::stdout(), $($t)*).is_err() {
-            std::process::exit(2);
-        }
-    }};
-}
-
 use anyhow::Context as _;
 use clap::ValueEnum;
 use paboc_sim::microgrid::{
