@@ -8,24 +8,15 @@ use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
 use clap::{Parser, Subcommand, ValueEnum};
-use paboc_sim::check::{AssumptionReport, assumption_report};
+use paboc_regulator::FollowerDesign;
+use paboc_sim::check::assumption_report;
 use paboc_sim::compare::compare;
 use paboc_sim::design::design_all;
 use paboc_sim::figures::run_figures;
+use paboc_sim::record::OutputLock;
 use paboc_sim::run::{RunConfig, RunResult, run};
 use paboc_sim::scenario::overrides::{Override, from_file_with, parse_with};
 use paboc_sim::scenario::{PAPER_NAME, PAPER_TOML, Protocol, Scenario};
-
-mod microgrid_cmd;
-mod output;
-mod perf_cmd;
-mod privacy_cmd;
-mod privacy_study_cmd;
-mod report_cmd;
-mod sweep_cmd;
-mod sweep_vary;
-
-use output::Signals;
 
 /// `println!` that never panics: when stdout is closed (e.g. `paboc check | head`)
 /// the process exits with code 2 (I/O) instead of panicking; files are written
@@ -38,6 +29,19 @@ macro_rules! outln {
         }
     }};
 }
+
+mod microgrid_cmd;
+mod output;
+mod perf_cmd;
+mod print;
+mod privacy_cmd;
+mod privacy_study_cmd;
+mod report_cmd;
+mod sweep_cmd;
+mod sweep_vary;
+
+use output::Signals;
+use print::{print_matrix, print_report, print_summary};
 
 /// Design, check and simulate privacy-preserving attack-resilient bipartite
 /// output containment (PABOC) of heterogeneous multi-agent systems.
@@ -380,6 +384,73 @@ fn record_overrides(dir: &Path, set: &[Override]) -> Result<(), Failure> {
         .map_err(|e| invalid(anyhow::anyhow!("{}: {e}", path.display())))
 }
 
+/// The designs of every follower; a design that fails is a failed check (exit code 1).
+fn designs_of(s: &Scenario) -> Result<Vec<FollowerDesign>, Failure> {
+    design_all(s).map_err(|e| Failure {
+        code: 1,
+        error: e.into(),
+    })
+}
+
+/// What `run`, `compare` and the studies set up before they start, in this
+/// order: the scenario (with its overrides), the assumption checks (`run` and
+/// `compare`), the designs, the signal handlers and the output lock (held
+/// while this value lives).
+struct Prepared {
+    s: Scenario,
+    designs: Vec<FollowerDesign>,
+    failed_checks: Vec<String>,
+    sig: Signals,
+    _lock: OutputLock,
+}
+
+/// Sets up a command writing to `out`; `checks` is
+/// `Some((allow_failed_checks, t_end override))` for the commands that run
+/// the assumption checks first.
+fn prepare(
+    scenario: Option<&Path>,
+    set: &[Override],
+    checks: Option<(bool, Option<f64>)>,
+    out: &Path,
+    wait_lock: bool,
+) -> Result<Prepared, Failure> {
+    let s = load(scenario, set)?;
+    let failed_checks = match checks {
+        Some((allow, t_end)) => checks_first(&s, t_end, allow)?,
+        None => Vec::new(),
+    };
+    let designs = designs_of(&s)?;
+    let sig = Signals::install();
+    let lock = output::lock(out, wait_lock, &sig).map_err(invalid)?;
+    Ok(Prepared {
+        s,
+        designs,
+        failed_checks,
+        sig,
+        _lock: lock,
+    })
+}
+
+impl Prepared {
+    /// The configuration `run` and `compare` share: progress line, stop flag,
+    /// run-time warnings and the overridden failed checks.
+    fn run_config(
+        &self,
+        protocol: Protocol,
+        t_end: Option<f64>,
+        min_speed: Option<f64>,
+    ) -> RunConfig {
+        let mut cfg = RunConfig::new(protocol);
+        cfg.failed_checks = self.failed_checks.clone();
+        cfg.t_end = t_end;
+        cfg.progress = true;
+        cfg.stop = Some(self.sig.stop.clone());
+        cfg.min_speed = min_speed;
+        cfg.warn = true;
+        cfg
+    }
+}
+
 fn dispatch(cli: Cli) -> Result<u8, Failure> {
     let wait_lock = cli.wait_lock;
     match cli.command {
@@ -404,10 +475,7 @@ fn dispatch(cli: Cli) -> Result<u8, Failure> {
             json,
         } => {
             let s = load(scenario.as_deref(), &set)?;
-            let designs = design_all(&s).map_err(|e| Failure {
-                code: 1,
-                error: e.into(),
-            })?;
+            let designs = designs_of(&s)?;
             if json {
                 let followers: Vec<serde_json::Value> = s
                     .followers
@@ -472,28 +540,23 @@ fn dispatch(cli: Cli) -> Result<u8, Failure> {
             min_speed,
             allow_failed_checks,
         } => {
-            let s = load(scenario.as_deref(), &set)?;
-            let failed_checks = checks_first(&s, t_end, allow_failed_checks)?;
-            let designs = design_all(&s).map_err(|e| Failure {
-                code: 1,
-                error: e.into(),
-            })?;
-            let sig = Signals::install();
-            let _lock = output::lock(&out, wait_lock, &sig).map_err(invalid)?;
-            let mut cfg = RunConfig::new(protocol.map_or(s.simulation.protocol, Protocol::from));
-            cfg.failed_checks = failed_checks;
-            cfg.t_end = t_end;
+            let p = prepare(
+                scenario.as_deref(),
+                &set,
+                Some((allow_failed_checks, t_end)),
+                &out,
+                wait_lock,
+            )?;
+            let (s, sig) = (&p.s, &p.sig);
+            let protocol = protocol.map_or(s.simulation.protocol, Protocol::from);
+            let mut cfg = p.run_config(protocol, t_end, min_speed);
             cfg.out_dir = Some(out.clone());
-            cfg.progress = true;
-            cfg.stop = Some(sig.stop.clone());
-            cfg.min_speed = min_speed;
-            cfg.warn = true;
-            let r = run(&s, &designs, &cfg).map_err(invalid)?;
+            let r = run(s, &p.designs, &cfg).map_err(invalid)?;
             record_overrides(&out, &set)?;
             if !no_figures && !sig.stopped() {
-                run_figures(&s, &r, &out).map_err(invalid)?;
+                run_figures(s, &r, &out).map_err(invalid)?;
             }
-            output::finish_set(&out, "run", &sig).map_err(invalid)?;
+            output::finish_set(&out, "run", sig).map_err(invalid)?;
             print_summary(&r);
             outln!("files written to {}", out.display());
             Ok(sig.code_or(diagnostic_code(&[&r])))
@@ -505,25 +568,19 @@ fn dispatch(cli: Cli) -> Result<u8, Failure> {
             doc,
             mask,
         } => {
-            let s = load(scenario.as_deref(), &set)?;
-            let designs = design_all(&s).map_err(|e| Failure {
-                code: 1,
-                error: e.into(),
-            })?;
-            let sig = Signals::install();
-            let _lock = output::lock(&out, wait_lock, &sig).map_err(invalid)?;
+            let p = prepare(scenario.as_deref(), &set, None, &out, wait_lock)?;
             let r = match mask {
-                Some(kind) => privacy_study_cmd::eavesdrop_mask_cmd(&s, &designs, &kind, &out),
+                Some(kind) => privacy_study_cmd::eavesdrop_mask_cmd(&p.s, &p.designs, &kind, &out),
                 None => privacy_cmd::eavesdrop_cmd(
-                    &s,
+                    &p.s,
                     scenario.as_deref(),
-                    &designs,
+                    &p.designs,
                     &out,
                     doc.as_deref(),
-                    &sig.stop,
+                    &p.sig.stop,
                 ),
             };
-            finish_study(r, &out, "eavesdrop", &sig)
+            finish_study(r, &out, "eavesdrop", &p.sig)
         }
         Command::PrivacyStudy {
             scenario,
@@ -531,22 +588,16 @@ fn dispatch(cli: Cli) -> Result<u8, Failure> {
             doc,
             kinds,
         } => {
-            let s = load(scenario.as_deref(), &[])?;
-            let designs = design_all(&s).map_err(|e| Failure {
-                code: 1,
-                error: e.into(),
-            })?;
-            let sig = Signals::install();
-            let _lock = output::lock(&out, wait_lock, &sig).map_err(invalid)?;
+            let p = prepare(scenario.as_deref(), &[], None, &out, wait_lock)?;
             let r = privacy_study_cmd::privacy_study_cmd(
-                &s,
+                &p.s,
                 scenario.as_deref(),
-                &designs,
+                &p.designs,
                 &out,
                 doc.as_deref(),
                 kinds.as_deref(),
             );
-            finish_study(r, &out, "privacy-study", &sig)
+            finish_study(r, &out, "privacy-study", &p.sig)
         }
         Command::Envelope {
             scenario,
@@ -554,22 +605,16 @@ fn dispatch(cli: Cli) -> Result<u8, Failure> {
             out,
             doc,
         } => {
-            let s = load(scenario.as_deref(), &set)?;
-            let designs = design_all(&s).map_err(|e| Failure {
-                code: 1,
-                error: e.into(),
-            })?;
-            let sig = Signals::install();
-            let _lock = output::lock(&out, wait_lock, &sig).map_err(invalid)?;
+            let p = prepare(scenario.as_deref(), &set, None, &out, wait_lock)?;
             let r = privacy_cmd::envelope_cmd(
-                &s,
+                &p.s,
                 scenario.as_deref(),
-                &designs,
+                &p.designs,
                 &out,
                 doc.as_deref(),
-                &sig.stop,
+                &p.sig.stop,
             );
-            finish_study(r, &out, "envelope", &sig)
+            finish_study(r, &out, "envelope", &p.sig)
         }
         Command::Microgrid {
             scenario,
@@ -603,30 +648,23 @@ fn dispatch(cli: Cli) -> Result<u8, Failure> {
             min_speed,
             allow_failed_checks,
         } => {
-            let s = load(scenario.as_deref(), &set)?;
-            let failed_checks = checks_first(&s, t_end, allow_failed_checks)?;
-            let designs = design_all(&s).map_err(|e| Failure {
-                code: 1,
-                error: e.into(),
-            })?;
-            let sig = Signals::install();
-            let _lock = output::lock(&out, wait_lock, &sig).map_err(invalid)?;
-            let mut cfg = RunConfig::new(Protocol::Proposed);
-            cfg.failed_checks = failed_checks;
-            cfg.t_end = t_end;
-            cfg.progress = true;
-            cfg.stop = Some(sig.stop.clone());
-            cfg.min_speed = min_speed;
-            cfg.warn = true;
-            let c = compare(&s, &designs, &cfg, Some(&out), !no_figures).map_err(invalid)?;
+            let p = prepare(
+                scenario.as_deref(),
+                &set,
+                Some((allow_failed_checks, t_end)),
+                &out,
+                wait_lock,
+            )?;
+            let cfg = p.run_config(Protocol::Proposed, t_end, min_speed);
+            let c = compare(&p.s, &p.designs, &cfg, Some(&out), !no_figures).map_err(invalid)?;
             for sub in ["standard", "proposed"] {
                 record_overrides(&out.join(sub), &set)?;
             }
-            output::finish_set(&out, "compare", &sig).map_err(invalid)?;
+            output::finish_set(&out, "compare", &p.sig).map_err(invalid)?;
             print_summary(&c.standard);
             print_summary(&c.proposed);
             outln!("files written to {}", out.display());
-            Ok(sig.code_or(diagnostic_code(&[&c.standard, &c.proposed])))
+            Ok(p.sig.code_or(diagnostic_code(&[&c.standard, &c.proposed])))
         }
         Command::Bench {
             peer,
@@ -746,144 +784,6 @@ fn diagnostic_code(runs: &[&RunResult]) -> u8 {
         }
     }
     code
-}
-
-fn print_summary(r: &RunResult) {
-    let s = &r.summary;
-    outln!(
-        "{} protocol: {} at t = {:.3} s ({} steps, {} rejected, {} RHS evaluations, {:.3} s wall)",
-        s.protocol_name(),
-        s.status.describe(),
-        s.t_reached,
-        s.integrator.stats.steps,
-        s.integrator.stats.rejected,
-        s.integrator.stats.rhs_evals,
-        s.wall_time_s
-    );
-    for p in &s.phases {
-        let fmt = |v: Option<f64>| v.map_or_else(|| "-".to_owned(), |x| format!("{x:.4e}"));
-        outln!(
-            "  [{:>5.2}, {:>5.2}] s: max dist to hull {}, max ‖e^s_y‖ {}",
-            p.t0,
-            p.t1,
-            fmt(p.max_dist),
-            fmt(p.max_esy_norm)
-        );
-    }
-}
-
-fn print_matrix(name: &str, m: &nalgebra::DMatrix<f64>) {
-    let rows: Vec<String> = (0..m.nrows())
-        .map(|i| {
-            format!(
-                "[{}]",
-                (0..m.ncols())
-                    .map(|j| format!("{:8.4}", m[(i, j)]))
-                    .collect::<Vec<_>>()
-                    .join(", ")
-            )
-        })
-        .collect();
-    outln!("{name} = [{}]", rows.join(", "));
-}
-
-fn print_report(s: &Scenario, r: &AssumptionReport) {
-    outln!(
-        "scenario {} ({}): N = {} followers, M = {} leaders",
-        s.name,
-        s.file,
-        r.n_followers,
-        r.n_leaders
-    );
-    for item in &r.items {
-        let who = item
-            .agent
-            .map_or_else(String::new, |a| format!(" [follower {a}]"));
-        outln!(
-            "  [{}] {}{}: {}",
-            if item.holds { " ok " } else { "FAIL" },
-            item.name,
-            who,
-            item.detail
-        );
-    }
-    if r.m_matrix.is_some() {
-        outln!("  Lemma 2, per leader (Φ̄_r = L̄/M + Ḡ_r):");
-    }
-    for l in r.m_matrix.iter().flat_map(|m| &m.leaders) {
-        let unreachable: Vec<usize> = l.unreachable_from_leader.iter().map(|i| i + 1).collect();
-        outln!(
-            "    leader {}: Φ̄ {} {}",
-            l.label,
-            if l.abs_nonsingular() {
-                "nonsingular"
-            } else {
-                "singular"
-            },
-            if unreachable.is_empty() {
-                String::new()
-            } else {
-                format!(
-                    "(followers {unreachable:?} not reachable from leader {} alone)",
-                    l.label
-                )
-            }
-        );
-    }
-    if let (Some(w), Some(coef)) = (&r.containment_weights, &r.hull_coefficients) {
-        let n = r.n_followers;
-        let labels: Vec<String> = (0..r.n_leaders)
-            .map(|k| format!("{:>9}", format!("y_{}", n + k + 1)))
-            .collect();
-        outln!("  Lemma 4, corrected: y*_i = Σ_r W_ir y_r, W =");
-        outln!("             {}", labels.join(" "));
-        for (i, row) in w.iter().enumerate() {
-            let cells: Vec<String> = row.iter().map(|v| format!("{v:9.4}")).collect();
-            let sum: f64 = row.iter().map(|v| v.abs()).sum();
-            outln!(
-                "    follower {}: {}   Σ|W| = {sum:.4}",
-                i + 1,
-                cells.join(" ")
-            );
-        }
-        outln!("  hull coefficients (a_r of y_r, b_r of −y_r; each row ≥ 0, sums to 1):");
-        for (i, (a, b)) in coef.iter().enumerate() {
-            let fa: Vec<String> = a.iter().map(|v| format!("{v:.4}")).collect();
-            let fb: Vec<String> = b.iter().map(|v| format!("{v:.4}")).collect();
-            outln!(
-                "    follower {}: a = [{}], b = [{}]",
-                i + 1,
-                fa.join(", "),
-                fb.join(", ")
-            );
-        }
-    }
-    match &r.precision_horizon {
-        Some(h) => outln!(
-            "  precision horizon: t ≈ {:.1} s (follower {} {} attack: ε·{} passes {} of the hull radius {})",
-            h.t,
-            h.follower,
-            h.layer,
-            paboc_sim::check::sci(h.attack_bound),
-            paboc_sim::check::sci(paboc_sim::precision::PRECISION_THRESHOLD),
-            paboc_sim::check::sci(h.hull_radius)
-        ),
-        None => outln!("  precision horizon: none within 10·t_end"),
-    }
-    for w in &r.warnings {
-        let who = w
-            .agent
-            .map_or_else(String::new, |a| format!(" [follower {a}]"));
-        outln!("  [WARN] {}{who}: {}", w.assumption, w.message);
-    }
-    outln!(
-        "{}",
-        if r.holds() {
-            "all checks hold"
-        } else {
-            "some checks FAILED"
-        }
-    );
 }
 
 /// The assumption checks `run` and `compare` do first: refuses (exit 1,

@@ -13,7 +13,9 @@
 //! side comes from each attack's [`Attack::bound_hint`] (exact suprema or
 //! tight over-estimates) and the right side from the leaders' exosystem
 //! trajectories, on a grid of 4000 points over [t_start, 10·t_end], refined
-//! by bisection to 10⁻⁶ relative. The prediction can only be early (the
+//! by bisection to 10⁻⁶ relative (the attack that crosses first is chosen on
+//! the grid: another one crossing within the same grid cell, 1/400 of the
+//! span, may be missed by less than that cell). The prediction can only be early (the
 //! bounds over-estimate), and it is the probe, on the true state, that stops
 //! a run.
 //!
@@ -57,56 +59,81 @@ fn hull_radius(s: &Scenario, t: f64) -> f64 {
 
 /// The predicted precision horizon within [t_start, 10·t_end], or `None`
 /// when no attack gets there (or none has a bound).
+///
+/// Cost: one bound per attack and grid point only for the attacks that can
+/// cross first: each attack's earliest possible crossing (against the
+/// smallest radius on the grid, a monotone test, found by bisection over
+/// the grid) orders the candidates, and the scan stops at the first
+/// candidate that cannot beat the best crossing found. A 10⁵-follower
+/// scenario with 2·10⁵ attacks costs a few million bound evaluations.
 #[must_use]
 pub fn precision_horizon(s: &Scenario) -> Option<PrecisionHorizon> {
+    const GRID: usize = 4000;
     let (t0, t_end) = (s.simulation.t_start, s.simulation.t_end);
     let t_max = t0 + 10.0 * (t_end - t0);
-    let signals: Vec<_> = s
-        .attacks
-        .iter()
-        .filter_map(|a| attack_signal(&a.signal, t_max).ok().map(|sig| (a, sig)))
+    let times: Vec<f64> = (0..=GRID)
+        .map(|k| t0 + (t_max - t0) * k as f64 / GRID as f64)
         .collect();
-    // The worst attack's bound at t and which attack it is.
-    let bound = |t: f64| {
-        signals
-            .iter()
-            .filter_map(|(a, sig)| sig.bound_hint(t0, t).map(|b| (b, *a)))
-            .filter(|(b, _)| !b.is_nan())
-            .max_by(|x, y| x.0.total_cmp(&y.0))
-    };
-    let lost = |t: f64| {
-        bound(t).is_some_and(|(b, _)| f64::EPSILON * b > PRECISION_THRESHOLD * hull_radius(s, t))
-    };
-    const GRID: usize = 4000;
-    let mut prev = t0;
-    for k in 1..=GRID {
-        let t = t0 + (t_max - t0) * k as f64 / GRID as f64;
-        if lost(t) {
-            let (mut lo, mut hi) = (prev, t);
-            while hi - lo > 1e-6 * hi.abs().max(1.0) {
-                let mid = 0.5 * (lo + hi);
-                if lost(mid) {
-                    hi = mid;
-                } else {
-                    lo = mid;
-                }
-            }
-            let (b, a) = bound(hi)?;
-            return Some(PrecisionHorizon {
-                t: hi,
-                follower: a.follower + 1,
-                layer: match a.layer {
-                    AttackLayer::Actuator => "actuator",
-                    AttackLayer::Observer => "observer",
-                }
-                .to_owned(),
-                attack_bound: b,
-                hull_radius: hull_radius(s, hi),
-            });
+    let radii: Vec<f64> = times.iter().map(|&t| hull_radius(s, t)).collect();
+    let r_min = radii.iter().copied().fold(f64::INFINITY, f64::min);
+    let lost_at =
+        |b: Option<f64>, r: f64| b.is_some_and(|b| f64::EPSILON * b > PRECISION_THRESHOLD * r);
+    // Per attack: the first grid index where it could cross (against r_min).
+    let mut candidates: Vec<(usize, usize, _)> = Vec::new();
+    for (i, a) in s.attacks.iter().enumerate() {
+        let Ok(sig) = attack_signal(&a.signal, t_max) else {
+            continue;
+        };
+        let bound = |k: usize| sig.bound_hint(t0, times[k]).filter(|b| !b.is_nan());
+        if !lost_at(bound(GRID), r_min) {
+            continue;
         }
-        prev = t;
+        let (mut lo, mut hi) = (0, GRID);
+        while lo < hi {
+            let mid = (lo + hi) / 2;
+            if lost_at(bound(mid), r_min) {
+                hi = mid;
+            } else {
+                lo = mid + 1;
+            }
+        }
+        candidates.push((lo, i, sig));
     }
-    None
+    candidates.sort_by_key(|c| (c.0, c.1));
+    let mut best: Option<(usize, usize)> = None;
+    for (lb, i, sig) in &candidates {
+        let stop = best.map_or(GRID, |b| b.0.saturating_sub(1));
+        if *lb > stop {
+            break;
+        }
+        if let Some(k) = (*lb..=stop).find(|&k| lost_at(sig.bound_hint(t0, times[k]), radii[k])) {
+            best = Some((k, *i));
+        }
+    }
+    let (k, i) = best?;
+    let sig = &candidates.iter().find(|c| c.1 == i)?.2;
+    let lost = |t: f64| lost_at(sig.bound_hint(t0, t), hull_radius(s, t));
+    let (mut lo, mut hi) = (times[k.saturating_sub(1)], times[k]);
+    while hi - lo > 1e-6 * hi.abs().max(1.0) {
+        let mid = 0.5 * (lo + hi);
+        if lost(mid) {
+            hi = mid;
+        } else {
+            lo = mid;
+        }
+    }
+    let a = &s.attacks[i];
+    Some(PrecisionHorizon {
+        t: hi,
+        follower: a.follower + 1,
+        layer: match a.layer {
+            AttackLayer::Actuator => "actuator",
+            AttackLayer::Observer => "observer",
+        }
+        .to_owned(),
+        attack_bound: sig.bound_hint(t0, hi)?,
+        hull_radius: hull_radius(s, hi),
+    })
 }
 
 #[cfg(test)]
