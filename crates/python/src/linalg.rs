@@ -69,8 +69,9 @@ pub fn solve_regulator<'py>(
 ///
 /// Example::
 ///
-///     g = paboc.SignedDigraph(3, 1, edges=[(0, 1, 1.0), (1, 2, -1.0)], pins=[(0, 0, 1.0)])
-///     g.structural_balance()["balanced"]   # True
+///     >>> g = paboc.SignedDigraph(3, 1, edges=[(0, 1, 1.0), (1, 2, -1.0)], pins=[(0, 0, 1.0)])
+///     >>> g.structural_balance()["groups"]
+///     ([0, 1], [2])
 #[pyclass(module = "paboc._paboc", name = "SignedDigraph", frozen)]
 pub struct SignedDigraph {
     graph: RsDigraph,

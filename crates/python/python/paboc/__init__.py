@@ -22,7 +22,8 @@ The reference is docs/python.md; the scenario format (and the dotted keys of
 
 from __future__ import annotations
 
-from typing import Any, Dict, Iterable, List, Mapping, Optional, Tuple, Union
+import os
+from typing import Any, Dict, List, Mapping, Optional, Tuple, Union
 
 import numpy as np
 
@@ -106,6 +107,15 @@ def _kwarg_key(name: str) -> str:
     return out
 
 
+def _forward(attr: str, doc: str) -> property:
+    """A read-only property forwarding to the native scenario's attribute."""
+    return property(lambda self: getattr(self._native, attr), doc=doc)
+
+
+def _path(p: Any) -> Optional[str]:
+    return None if p is None else str(p)
+
+
 class Scenario:
     """A validated scenario file plus ``KEY=VALUE`` overrides.
 
@@ -176,31 +186,12 @@ class Scenario:
         """The validated (paper-kind) scenario as plain data."""
         return self._native.to_dict()
 
-    @property
-    def kind(self) -> str:
-        """'paper' or 'microgrid'."""
-        return self._native.kind
-
-    @property
-    def name(self) -> str:
-        return self._native.name
-
-    @property
-    def file(self) -> str:
-        return self._native.file
-
-    @property
-    def overrides(self) -> List[str]:
-        """The overrides applied, as 'KEY=VALUE' strings."""
-        return self._native.overrides
-
-    @property
-    def n_followers(self) -> int:
-        return self._native.n_followers
-
-    @property
-    def n_leaders(self) -> int:
-        return self._native.n_leaders
+    kind = _forward("kind", "'paper' or 'microgrid'.")
+    name = _forward("name", "The scenario's name.")
+    file = _forward("file", "The file it came from (as given), used in error messages.")
+    overrides = _forward("overrides", "The overrides applied, as 'KEY=VALUE' strings (in order).")
+    n_followers = _forward("n_followers", "N: followers (paper kind) or distributed generators (microgrid).")
+    n_leaders = _forward("n_leaders", "M: leaders (0 for a microgrid scenario).")
 
     def __repr__(self) -> str:
         return repr(self._native)
@@ -225,8 +216,8 @@ def check(scenario: Optional[Scenario] = None) -> CheckReport:
         >>> rep = paboc.check(paboc.Scenario.paper())
         >>> rep.ok
         True
-        >>> rep["bipartition"]          # 0-based followers: {1, 2, 5} / {3, 4, 6}
-        [[0, 1, 4], [2, 3, 5]]
+        >>> rep["bipartition"]          # follower labels, as in `paboc check --json`
+        [[1, 2, 5], [3, 4, 6]]
         >>> rep.failures
         []
     """
@@ -244,7 +235,7 @@ def design(scenario: Optional[Scenario] = None) -> List[FollowerDesign]:
 
         >>> d = paboc.design(paboc.Scenario.paper())
         >>> d[0].K.shape, d[0].K.dtype
-        ((1, 2), dtype('float64'))
+        ((2, 2), dtype('float64'))
     """
     return [FollowerDesign(x) for x in _paboc.design(_native(scenario))]
 
@@ -283,20 +274,13 @@ def run(
     Example::
 
         >>> r = paboc.run(paboc.Scenario.paper(), protocol="standard", t_end=5.0)
-        >>> r.time[-1]
+        >>> float(r.time[-1])
         5.0
         >>> r.to_pandas("metrics").columns[:3].tolist()
         ['t', 'esy_norm_1', 'esy_norm_2']
     """
     raw = _paboc.run(
-        _native(scenario),
-        protocol,
-        t_end,
-        record_interval,
-        method,
-        rtol,
-        atol,
-        None if out_dir is None else str(out_dir),
+        _native(scenario), protocol, t_end, record_interval, method, rtol, atol, _path(out_dir)
     )
     return TimeResponse(raw)
 
@@ -315,14 +299,7 @@ def compare(
     ``{"standard": TimeResponse, "proposed": TimeResponse}``. With ``out_dir``
     the CLI's files (and, with ``figures=True``, its figures) are written."""
     raw = _paboc.compare(
-        _native(scenario),
-        t_end,
-        record_interval,
-        method,
-        rtol,
-        atol,
-        None if out_dir is None else str(out_dir),
-        figures,
+        _native(scenario), t_end, record_interval, method, rtol, atol, _path(out_dir), figures
     )
     return {k: TimeResponse(v) for k, v in raw.items()}
 
@@ -375,9 +352,7 @@ def solve_care(A: Any, B: Any, Q: Any, U: Any, full_output: bool = False):
         >>> np.allclose(P, [[3**0.5, 1], [1, 3**0.5]])
         True
     """
-    out = _paboc.solve_care(
-        _as_matrix("A", A), _as_matrix("B", B), _as_matrix("Q", Q), _as_matrix("U", U)
-    )
+    out = _paboc.solve_care(*(_as_matrix(k, m) for k, m in zip("ABQU", (A, B, Q, U))))
     P = out.pop("P")
     return (P, out) if full_output else P
 
@@ -391,12 +366,6 @@ def solve_regulator(A: Any, B: Any, C: Any, S: Any, R: Any, full_output: bool = 
     Raises :class:`RankConditionError` (Assumption 5, ``.eigenvalue``),
     :class:`ShapeError`.
     """
-    out = _paboc.solve_regulator(
-        _as_matrix("A", A),
-        _as_matrix("B", B),
-        _as_matrix("C", C),
-        _as_matrix("S", S),
-        _as_matrix("R", R),
-    )
+    out = _paboc.solve_regulator(*(_as_matrix(k, m) for k, m in zip("ABCSR", (A, B, C, S, R))))
     Pi, Gamma = out.pop("Pi"), out.pop("Gamma")
     return (Pi, Gamma, out) if full_output else (Pi, Gamma)

@@ -22,17 +22,20 @@ class NotStabilizable(DesignError):
     eigenvalue: complex
     rank: int
     needed: int
+    measure: float
 
 class NotDetectable(DesignError):
     eigenvalue: complex
     pair: str
     rank: int
     needed: int
+    measure: float
 
 class RankConditionError(DesignError):
     eigenvalue: complex
     rank: int
     needed: int
+    sigma_min: float
 
 class ShapeError(DesignError):
     name: str
@@ -94,6 +97,7 @@ class FollowerDesign(Dict[str, Any]):
 
 class TimeResponse:
     summary: Dict[str, Any]
+    rust_seconds: Optional[float]
     channels: Dict[str, Tuple[List[str], npt.NDArray[np.float64], npt.NDArray[np.float64]]]
     @property
     def time(self) -> npt.NDArray[np.float64]: ...
