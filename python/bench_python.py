@@ -26,7 +26,8 @@ REPO = Path(__file__).resolve().parents[1]
 
 def main():
     ap = argparse.ArgumentParser()
-    ap.add_argument("--cli", default=str(REPO / "target" / "release" / "paboc"))
+    ap.add_argument("--cli", default=str(REPO / "target" / "release" / "paboc"),
+                    help="the paboc binary to time as a whole process ('' to skip)")
     ap.add_argument("--runs", type=int, default=21)
     ap.add_argument("--lsoda", type=int, default=0, help="runs of the SciPy LSODA peer (0: skip)")
     a = ap.parse_args()
@@ -41,7 +42,7 @@ def main():
         rs.append(r.rust_seconds)
     out = tempfile.mkdtemp()
     cli = []
-    for _ in range(a.runs):
+    for _ in range(a.runs if a.cli else 0):
         t0 = time.perf_counter()
         subprocess.run([a.cli, "run", "--no-figures", "--out", out], check=True, capture_output=True)
         cli.append(time.perf_counter() - t0)
@@ -56,12 +57,13 @@ def main():
         )
         lsoda.append(time.perf_counter() - t0)
     med = statistics.median
-    m_py, m_rs, m_cli = med(py), med(rs), med(cli)
+    m_py, m_rs = med(py), med(rs)
     print(f"runs: {a.runs}")
     print(f"python paboc.run        median {m_py * 1e3:8.2f} ms  (min {min(py) * 1e3:.2f}, max {max(py) * 1e3:.2f})")
     print(f"rust design+run inside  median {m_rs * 1e3:8.2f} ms  (min {min(rs) * 1e3:.2f}, max {max(rs) * 1e3:.2f})")
     print(f"python overhead         median of per-call ratios {med([p / r - 1 for p, r in zip(py, rs)]) * 100:6.2f} %")
-    print(f"cli whole process       median {m_cli * 1e3:8.2f} ms  (min {min(cli) * 1e3:.2f}, max {max(cli) * 1e3:.2f})")
+    if cli:
+        print(f"cli whole process       median {med(cli) * 1e3:8.2f} ms  (min {min(cli) * 1e3:.2f}, max {max(cli) * 1e3:.2f})")
     if lsoda:
         print(f"scipy LSODA process     median {med(lsoda) * 1e3:8.2f} ms  ({len(lsoda)} runs)")
 
