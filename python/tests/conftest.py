@@ -14,8 +14,9 @@ def _cli():
     env = os.environ.get("PABOC_BIN")
     if env:
         return env
+    target = Path(os.environ.get("CARGO_TARGET_DIR", REPO / "target"))
     for profile in ("debug", "release"):
-        p = REPO / "target" / profile / "paboc"
+        p = target / profile / "paboc"
         if p.exists():
             return str(p)
     return shutil.which("paboc")
