@@ -31,6 +31,15 @@ pub const MAX_NOISE_DIM: usize = 16;
 /// The seed of agent `agent`'s secrets under master key `key`: one SplitMix64
 /// output of `key ⊕ (agent · golden ratio)`, so that neighbouring labels give
 /// unrelated streams.
+///
+/// # Example
+/// ```
+/// use paboc_observer::agent_seed;
+///
+/// assert_eq!(agent_seed(7, 1), agent_seed(7, 1)); // deterministic
+/// assert_ne!(agent_seed(7, 1), agent_seed(7, 2)); // per agent
+/// assert_ne!(agent_seed(7, 1), agent_seed(8, 1)); // per master key
+/// ```
 #[must_use]
 pub fn agent_seed(key: u64, agent: u64) -> u64 {
     SplitMix64::new(key ^ agent.wrapping_mul(0x9E37_79B9_7F4A_7C15)).next_u64()
@@ -45,6 +54,25 @@ fn draw_offset(rng: &mut SplitMix64, dim: usize) -> Vec<f64> {
 ///
 /// # Errors
 /// [`ObserverError::DimensionMismatch`] for `dim == 0`.
+///
+/// # Example
+/// ```
+/// use paboc_observer::{secret_follower_mask, secret_leader_mask};
+///
+/// let m = secret_leader_mask(0x5ec2e7, 7, 2)?;
+/// assert!((0.2..1.0).contains(&m.phi()) && (0.1..0.6).contains(&m.sigma()));
+/// assert!((0.1..0.6).contains(&m.delta()));
+/// assert!(m.offset().iter().all(|o| (0.5..2.0).contains(&o.abs())));
+/// assert_eq!(m, secret_leader_mask(0x5ec2e7, 7, 2)?); // same key, same secret
+/// assert_ne!(m, secret_leader_mask(0x5ec2e7, 8, 2)?); // another agent
+///
+/// // Followers: φ below the gain margin φ_max.
+/// let f = secret_follower_mask(0x5ec2e7, 1, 2, 0.5)?;
+/// assert!((0.2..0.5).contains(&f.phi()) && f.offset().len() == 2);
+/// assert!(secret_follower_mask(0x5ec2e7, 1, 2, 0.0).is_err());
+/// assert!(secret_leader_mask(0x5ec2e7, 7, 0).is_err());
+/// # Ok::<(), paboc_observer::ObserverError>(())
+/// ```
 pub fn secret_leader_mask(key: u64, agent: u64, dim: usize) -> Result<LeaderMask, ObserverError> {
     let mut rng = SplitMix64::new(agent_seed(key, agent));
     let phi = rng.range(0.2, 1.0);
@@ -60,6 +88,7 @@ pub fn secret_leader_mask(key: u64, agent: u64, dim: usize) -> Result<LeaderMask
 /// # Errors
 /// [`ObserverError::InvalidParameter`] for φ_max not > 0 and finite;
 /// [`ObserverError::DimensionMismatch`] for `dim == 0`.
+/// See the example on [`secret_leader_mask`].
 pub fn secret_follower_mask(
     key: u64,
     agent: u64,
@@ -125,6 +154,39 @@ impl MultiExpMask {
     /// is not a positive multiple of `dim`; [`ObserverError::InvalidParameter`]
     /// for a non-finite value, a rate not > 0, ω < 0, or a component with
     /// |d_k(0)| < 10⁻³·Σ|a| (C1 would fail).
+    ///
+    /// # Example
+    /// ```
+    /// use paboc_observer::{DampedTerm, Mask, MultiExpMask};
+    ///
+    /// // d(t) = 2e^{−t}cos(3t) + e^{−0.5t}: one component, two terms.
+    /// let terms = vec![
+    ///     DampedTerm { amplitude: 2.0, rate: 1.0, omega: 3.0, phase: 0.0 },
+    ///     DampedTerm { amplitude: 1.0, rate: 0.5, omega: 0.0, phase: 0.0 },
+    /// ];
+    /// let m = MultiExpMask::new(1, terms)?;
+    /// assert_eq!((m.terms_per_component(), m.terms().len()), (2, 2));
+    /// assert_eq!(m.offset(0.0, 0), 3.0); // C1: d(0) ≠ 0
+    /// let t: f64 = 1.5;
+    /// let d = 2.0 * (-t).exp() * (3.0 * t).cos() + (-0.5 * t).exp();
+    /// assert!((m.offset(t, 0) - d).abs() < 1e-15);
+    /// let mut h = [0.0];
+    /// m.apply(t, &[4.0], 0.0, &mut h)?; // C4: h = x + d(t)
+    /// assert!((h[0] - 4.0 - d).abs() < 1e-15);
+    /// // |ḋ(t)| ≤ Σ|a|(λ + ω)e^{−λ_min t} = (2·4 + 1·0.5)e^{−0.5t}.
+    /// assert!((m.derivative_bound(t, 0) - 8.5 * (-0.5 * t).exp()).abs() < 1e-14);
+    /// // d(0) = 0 would break C1; a rate must be > 0.
+    /// let cancel = vec![
+    ///     DampedTerm { amplitude: 1.0, rate: 1.0, omega: 0.0, phase: 0.0 },
+    ///     DampedTerm { amplitude: -1.0, rate: 2.0, omega: 0.0, phase: 0.0 },
+    /// ];
+    /// assert!(MultiExpMask::new(1, cancel).is_err());
+    ///
+    /// // Secret terms per agent, deterministic per key.
+    /// let s = MultiExpMask::secret(9, 3, 2, 3, 0.2, 0.8)?;
+    /// assert_eq!((s.terms_per_component(), s), (3, MultiExpMask::secret(9, 3, 2, 3, 0.2, 0.8)?));
+    /// # Ok::<(), paboc_observer::ObserverError>(())
+    /// ```
     pub fn new(dim: usize, terms: Vec<DampedTerm>) -> Result<Self, ObserverError> {
         if dim == 0 || terms.is_empty() || !terms.len().is_multiple_of(dim) {
             return Err(ObserverError::DimensionMismatch {
@@ -174,6 +236,7 @@ impl MultiExpMask {
     /// # Errors
     /// [`ObserverError::InvalidParameter`] for 0 < λ_min ≤ λ_max violated or
     /// `k == 0`; [`ObserverError::DimensionMismatch`] for `dim == 0`.
+    /// See the example on [`MultiExpMask::new`].
     pub fn secret(
         key: u64,
         agent: u64,
@@ -220,19 +283,19 @@ impl MultiExpMask {
         Self::new(dim, terms)
     }
 
-    /// Terms per component K.
+    /// Terms per component K. See the example on [`MultiExpMask::new`].
     #[must_use]
     pub fn terms_per_component(&self) -> usize {
         self.terms.len() / self.dim
     }
 
-    /// All terms, component-major.
+    /// All terms, component-major. See the example on [`MultiExpMask::new`].
     #[must_use]
     pub fn terms(&self) -> &[DampedTerm] {
         &self.terms
     }
 
-    /// d_k(t) = h_k(t, x) − x_k.
+    /// d_k(t) = h_k(t, x) − x_k. See the example on [`MultiExpMask::new`].
     #[must_use]
     pub fn offset(&self, t: f64, k: usize) -> f64 {
         let kk = self.terms_per_component();
@@ -243,7 +306,7 @@ impl MultiExpMask {
     }
 
     /// The bound Σ|a|(λ + ω)e^{−λ_min t} on |ḋ_k(t)| (C5's envelope for the
-    /// derivative).
+    /// derivative). See the example on [`MultiExpMask::new`].
     #[must_use]
     pub fn derivative_bound(&self, t: f64, k: usize) -> f64 {
         let kk = self.terms_per_component();
@@ -327,6 +390,28 @@ impl NoiseMask {
     /// [`ObserverError::DimensionMismatch`] for `s` not l × l with
     /// 1 ≤ l ≤ [`MAX_NOISE_DIM`]; [`ObserverError::InvalidParameter`] for
     /// Δ or b₀ not > 0 and finite, λ < 0 or non-finite, a non-finite entry of S.
+    ///
+    /// # Example
+    /// ```
+    /// use paboc_observer::{Mask, NoiseKind, NoiseMask};
+    ///
+    /// // S = 0 (a constant leader), grid 0.1 s, b₀ = 0.5, λ = 0.2, Laplace.
+    /// let m = NoiseMask::new(1, vec![0.0], 0.1, 0.5, 0.2, NoiseKind::Laplace, 42)?;
+    /// assert_eq!((m.grid(), m.scale0(), m.decay(), m.kind()), (0.1, 0.5, 0.2, NoiseKind::Laplace));
+    /// assert_eq!((m.index(0.0), m.index(0.25), m.index(0.3)), (0, 2, 3)); // t = nΔ is in piece n
+    /// assert!((m.scale(10) - 0.5 * (-0.2f64).exp()).abs() < 1e-15); // b_n = b₀e^{−λnΔ}
+    /// // w_n = b_n·z_n, a pure function of (seed, n): the same draw every time.
+    /// let mut w = [0.0];
+    /// m.sample(2, &mut w);
+    /// assert_eq!(w[0], m.scale(2) * m.unit_draw(2, 0));
+    /// // With S = 0 the offset is w_n over the whole piece, and h = x + w_n.
+    /// assert_eq!(m.offset(0.21), vec![w[0]]);
+    /// let mut h = [0.0];
+    /// m.apply(0.29, &[3.0], 0.0, &mut h)?;
+    /// assert_eq!(h[0], 3.0 + w[0]);
+    /// assert!(NoiseMask::new(1, vec![0.0], 0.0, 0.5, 0.2, NoiseKind::Gaussian, 1).is_err());
+    /// # Ok::<(), paboc_observer::ObserverError>(())
+    /// ```
     pub fn new(
         dim: usize,
         s: Vec<f64>,
@@ -373,34 +458,35 @@ impl NoiseMask {
         })
     }
 
-    /// Grid Δ.
+    /// Grid Δ. See the example on [`NoiseMask::new`].
     #[must_use]
     pub fn grid(&self) -> f64 {
         self.grid
     }
-    /// b₀.
+    /// b₀. See the example on [`NoiseMask::new`].
     #[must_use]
     pub fn scale0(&self) -> f64 {
         self.scale0
     }
-    /// λ.
+    /// λ. See the example on [`NoiseMask::new`].
     #[must_use]
     pub fn decay(&self) -> f64 {
         self.decay
     }
-    /// The distribution.
+    /// The distribution. See the example on [`NoiseMask::new`].
     #[must_use]
     pub fn kind(&self) -> NoiseKind {
         self.kind
     }
 
-    /// The scale b_n = b₀e^{−λnΔ} of sample n.
+    /// The scale b_n = b₀e^{−λnΔ} of sample n. See the example on [`NoiseMask::new`].
     #[must_use]
     pub fn scale(&self, n: u64) -> f64 {
         self.scale0 * (-self.decay * n as f64 * self.grid).exp()
     }
 
-    /// The grid index n with t ∈ [t_n, t_{n+1}) (0 for t < 0).
+    /// The grid index n with t ∈ [t_n, t_{n+1}) (0 for t < 0). See the
+    /// example on [`NoiseMask::new`].
     #[must_use]
     pub fn index(&self, t: f64) -> u64 {
         if t <= 0.0 {
@@ -412,7 +498,8 @@ impl NoiseMask {
     }
 
     /// The unit-scale draw z_{n,k} (Laplace(0, 1) or N(0, 1)); w_{n,k} =
-    /// b_n·z_{n,k}. A pure function of (seed, n, k).
+    /// b_n·z_{n,k}. A pure function of (seed, n, k). See the example on
+    /// [`NoiseMask::new`].
     #[must_use]
     pub fn unit_draw(&self, n: u64, k: usize) -> f64 {
         let mut rng = SplitMix64::new(agent_seed(self.seed, n.wrapping_mul(64) + k as u64));
@@ -425,7 +512,7 @@ impl NoiseMask {
         }
     }
 
-    /// w_n into `out` (length l).
+    /// w_n into `out` (length l). See the example on [`NoiseMask::new`].
     pub fn sample(&self, n: u64, out: &mut [f64]) {
         let b = self.scale(n);
         for (k, o) in out.iter_mut().enumerate() {
@@ -463,7 +550,8 @@ impl NoiseMask {
         }
     }
 
-    /// d(t) = h(t, x) − x, allocated (for analysis).
+    /// d(t) = h(t, x) − x, allocated (for analysis). See the example on
+    /// [`NoiseMask::new`].
     #[must_use]
     pub fn offset(&self, t: f64) -> Vec<f64> {
         let mut out = vec![0.0; self.dim];
