@@ -1,9 +1,12 @@
 //! [`MemoryRecorder`]: keeps every row in memory, column-wise.
 
+use std::collections::HashMap;
+use std::sync::OnceLock;
+
 use crate::record::{ChannelSpec, RecordError, Recorder, check_row, validate_specs};
 
 /// The rows of one channel, stored column-wise.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone)]
 pub struct ChannelData {
     /// The channel's declaration.
     pub spec: ChannelSpec,
@@ -12,16 +15,35 @@ pub struct ChannelData {
     /// `columns[k][row]` is value column `k` (as declared in `spec.columns`)
     /// of row `row`.
     pub columns: Vec<Vec<f64>>,
+    /// Column name → index, built on the first [`ChannelData::column`] call
+    /// (a linear search per lookup made the per-follower lookups of a
+    /// 10⁵-follower run quadratic: 2·10¹⁰ string comparisons).
+    index: OnceLock<HashMap<String, usize>>,
+}
+
+impl PartialEq for ChannelData {
+    fn eq(&self, other: &Self) -> bool {
+        self.spec == other.spec && self.t == other.t && self.columns == other.columns
+    }
 }
 
 impl ChannelData {
-    /// The values of the column named `name` (`"t"` gives the times).
+    /// The values of the column named `name` (`"t"` gives the times); O(1)
+    /// after the first call.
     pub fn column(&self, name: &str) -> Option<&[f64]> {
         if name == "t" {
             return Some(&self.t);
         }
-        let k = self.spec.columns.iter().position(|c| c == name)?;
-        Some(&self.columns[k])
+        let index = self.index.get_or_init(|| {
+            let mut m = HashMap::with_capacity(self.spec.columns.len());
+            for (k, c) in self.spec.columns.iter().enumerate() {
+                // The first of equal names wins, as the linear search did
+                // (specs are validated to have unique names anyway).
+                m.entry(c.clone()).or_insert(k);
+            }
+            m
+        });
+        Some(&self.columns[*index.get(name)?])
     }
 
     /// Number of rows recorded.
@@ -91,6 +113,7 @@ impl Recorder for MemoryRecorder {
                 spec: spec.clone(),
                 t: Vec::new(),
                 columns: vec![Vec::new(); spec.columns.len()],
+                index: OnceLock::new(),
             })
             .collect();
         self.started = true;

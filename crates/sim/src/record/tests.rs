@@ -375,6 +375,27 @@ fn missing_output_directory_is_a_typed_error() {
     ));
 }
 
+/// Column lookup by name (indexed on first use) returns the declared
+/// column, "t" the times, an unknown name nothing; looking up does not
+/// change equality (the index is not data).
+#[test]
+fn column_lookup_by_name() {
+    let names: Vec<String> = (0..5000).map(|k| format!("c_{k}")).collect();
+    let mut m = MemoryRecorder::new();
+    m.start(&[ChannelSpec::new("m", names.clone())]).unwrap();
+    let row: Vec<f64> = (0..5000).map(f64::from).collect();
+    m.record(0, 0.5, &row).unwrap();
+    m.finish().unwrap();
+    let fresh = m.clone();
+    let ch = m.channel("m").unwrap();
+    for k in [0, 1, 2500, 4999] {
+        assert_eq!(ch.column(&names[k]), Some(&[k as f64][..]));
+    }
+    assert_eq!(ch.column("t"), Some(&[0.5][..]));
+    assert_eq!(ch.column("c_5000"), None);
+    assert_eq!(ch, fresh.channel("m").unwrap());
+}
+
 #[test]
 fn invalid_use_is_a_typed_error() {
     let mut m = MemoryRecorder::new();
