@@ -206,8 +206,8 @@ fn fast_and_generic_right_hand_sides_agree_to_rounding() {
         let mut worst: f64 = 0.0;
         for (k, &t) in traj.t.iter().enumerate().step_by(7) {
             let y: Vec<f64> = (0..n).map(|c| traj.columns[c][k]).collect();
-            OdeSystem::begin_segment(&mut fast, t, &y);
-            OdeSystem::begin_segment(&mut generic, t, &y);
+            fast.begin_segment(t, &y);
+            generic.begin_segment(t, &y);
             fast.rhs(t, &y, &mut f1).unwrap();
             generic.rhs(t, &y, &mut f2).unwrap();
             for (a, b) in f1.iter().zip(&f2) {

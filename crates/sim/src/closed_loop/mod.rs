@@ -337,13 +337,6 @@ impl ClosedLoop {
             .min_by(f64::total_cmp)
     }
 
-    /// Prepares the integration of [t0, t1): when an attack jumps at t1 the
-    /// attacks are evaluated at their left limit there (at min(t, t1⁻)).
-    pub fn begin_segment(&mut self, t0: f64, t1: f64) {
-        let jump = self.next_breakpoint(t0).is_some_and(|b| b <= t1);
-        self.set_attack_time_cap(if jump { t1.next_down() } else { f64::INFINITY });
-    }
-
     /// The data the agents transmit at (t, y): leaders' (masked) states, M×l,
     /// and followers' (masked) ζ, N×l, into the given buffers.
     ///
