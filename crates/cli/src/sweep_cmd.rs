@@ -211,6 +211,12 @@ pub fn sweep(base: &paboc_sim::scenario::Scenario, args: &SweepArgs) -> Result<S
     let failure: Mutex<Option<anyhow::Error>> = Mutex::new(None);
     let failed = AtomicBool::new(false);
     let rows = std::sync::atomic::AtomicUsize::new(0);
+    // "seed k / n" on stderr (a terminal, or any stderr with --progress).
+    let progress = Mutex::new(paboc_sim::record::Progress::count(
+        format!("sweep shard {k}/{n}"),
+        "seed",
+        seeds.len(),
+    ));
     seeds.par_iter().for_each(|&seed| {
         if args.stop.load(Ordering::Relaxed) || failed.load(Ordering::Relaxed) {
             return;
@@ -223,7 +229,10 @@ pub fn sweep(base: &paboc_sim::scenario::Scenario, args: &SweepArgs) -> Result<S
             writeln!(f, "{row}")
                 .and_then(|()| f.flush())
                 .with_context(|| format!("writing {}", path.display()))?;
-            rows.fetch_add(1, Ordering::Relaxed);
+            let done = rows.fetch_add(1, Ordering::Relaxed) + 1;
+            if let Ok(mut p) = progress.lock() {
+                p.update(done as f64);
+            }
             Ok(())
         });
         if let Err(e) = r {
@@ -233,6 +242,9 @@ pub fn sweep(base: &paboc_sim::scenario::Scenario, args: &SweepArgs) -> Result<S
             }
         }
     });
+    if let Ok(mut p) = progress.into_inner() {
+        p.finish();
+    }
     if let Some(e) = failure.into_inner().ok().flatten() {
         return Err(e); // the temporary file is removed with `file`
     }
