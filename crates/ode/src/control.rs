@@ -241,4 +241,14 @@ impl<L: LinearSolver> Solver<L> {
         }
         (acc / self.n as f64).sqrt()
     }
+
+    /// [`Self::error_norm`], or [`StepFail::NonFinite`] when it is not finite.
+    pub(crate) fn checked_error_norm<E>(&self) -> Result<f64, StepFail<E>> {
+        let err = self.error_norm();
+        if err.is_finite() {
+            Ok(err)
+        } else {
+            Err(StepFail::NonFinite)
+        }
+    }
 }

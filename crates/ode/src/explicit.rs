@@ -8,7 +8,7 @@
 
 use crate::OdeSystem;
 use crate::linear::LinearSolver;
-use crate::solver::{Solver, StepFail, all_finite, combine, eval};
+use crate::solver::{Solver, StepFail, accumulate, all_finite, combine, eval};
 use crate::stepper::{StepError, StepOk};
 
 /// Dormand–Prince 5(4) nodes `c₂..c₇`.
@@ -184,20 +184,8 @@ impl<L: LinearSolver> Solver<L> {
         for i in 0..n {
             self.err[i] = h * DP_E[6] * self.f_new[i];
         }
-        for s in 0..6 {
-            let e = h * DP_E[s];
-            if e != 0.0 {
-                for (x, k) in self.err.iter_mut().zip(&self.stages[s * n..(s + 1) * n]) {
-                    *x += e * k;
-                }
-            }
-        }
-        let err = self.error_norm();
-        if err.is_finite() {
-            Ok(err)
-        } else {
-            Err(StepFail::NonFinite)
-        }
+        accumulate(&mut self.err, h, &DP_E[..6], &self.stages, n);
+        self.checked_error_norm()
     }
 
     /// `d₅ = h Σ dᵢkᵢ` of Shampine's extension for the last step (k₇ = f at the step end) in

@@ -15,7 +15,7 @@
 use crate::OdeSystem;
 use crate::jacobian::{fd_jacobian_coloured, fd_jacobian_dense};
 use crate::linear::LinearSolver;
-use crate::solver::{Solver, StepFail, all_finite, combine, eval};
+use crate::solver::{Solver, StepFail, accumulate, all_finite, combine, eval};
 
 /// Maximum number of Rosenbrock stages supported.
 pub(crate) const MAX_STAGES: usize = 6;
@@ -353,20 +353,8 @@ impl<L: LinearSolver> Solver<L> {
         let s = tab.s;
         combine(&mut self.y_new, &self.y, 1.0, &tab.m[..s], &self.stages, n);
         self.err.fill(0.0);
-        for j in 0..s {
-            let e = tab.e[j];
-            if e != 0.0 {
-                for (x, u) in self.err.iter_mut().zip(&self.stages[j * n..(j + 1) * n]) {
-                    *x += e * u;
-                }
-            }
-        }
-        let err = self.error_norm();
-        if err.is_finite() {
-            Ok(err)
-        } else {
-            Err(StepFail::NonFinite)
-        }
+        accumulate(&mut self.err, 1.0, &tab.e[..s], &self.stages, n);
+        self.checked_error_norm()
     }
 
     /// RODAS's dense coefficients `d₂ = Σ D2ⱼUⱼ`, `d₃ = Σ D3ⱼUⱼ` of the last step in `dense`.

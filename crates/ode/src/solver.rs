@@ -563,6 +563,12 @@ pub(crate) fn combine(
     n: usize,
 ) {
     out.copy_from_slice(base);
+    accumulate(out, scale, coef, stages, n);
+}
+
+/// `out += scale·Σⱼ coef[j]·stage_j` (stage j = `stages[j·n..(j+1)·n]`),
+/// skipping zero coefficients.
+pub(crate) fn accumulate(out: &mut [f64], scale: f64, coef: &[f64], stages: &[f64], n: usize) {
     for (j, &c) in coef.iter().enumerate() {
         if c != 0.0 {
             let c = scale * c;
