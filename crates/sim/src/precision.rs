@@ -46,6 +46,16 @@ pub struct PrecisionHorizon {
     pub hull_radius: f64,
 }
 
+/// ε·|γ| relative to the hull radius (a radius of 0, every leader output
+/// vanishing, counts as 1): the quantity both this prediction and the run
+/// driver's [`PrecisionProbe`](crate::driver::PrecisionProbe) compare with
+/// the threshold.
+#[must_use]
+pub fn relative_rounding_error(attack: f64, radius: f64) -> f64 {
+    let radius = if radius > 0.0 { radius } else { 1.0 };
+    f64::EPSILON * attack / radius
+}
+
 /// max_r ‖R e^{St} x_r(0)‖ (1 when every leader output vanishes).
 fn hull_radius(s: &Scenario, t: f64) -> f64 {
     let e = (&s.s * (t - s.simulation.t_start)).exp();
@@ -76,8 +86,9 @@ pub fn precision_horizon(s: &Scenario) -> Option<PrecisionHorizon> {
         .collect();
     let radii: Vec<f64> = times.iter().map(|&t| hull_radius(s, t)).collect();
     let r_min = radii.iter().copied().fold(f64::INFINITY, f64::min);
-    let lost_at =
-        |b: Option<f64>, r: f64| b.is_some_and(|b| f64::EPSILON * b > PRECISION_THRESHOLD * r);
+    let lost_at = |b: Option<f64>, r: f64| {
+        b.is_some_and(|b| relative_rounding_error(b, r) > PRECISION_THRESHOLD)
+    };
     // Per attack: the first grid index where it could cross (against r_min).
     let mut candidates: Vec<(usize, usize, _)> = Vec::new();
     for (i, a) in s.attacks.iter().enumerate() {

@@ -201,8 +201,7 @@ impl Probe<ClosedLoop> for PrecisionProbe {
             }
             radius = radius.max(paboc_numeric::norm2(&self.yr));
         }
-        let radius = if radius > 0.0 { radius } else { 1.0 };
-        let relative_error = f64::EPSILON * attack / radius;
+        let relative_error = crate::precision::relative_rounding_error(attack, radius);
         if relative_error > self.threshold {
             return Ok(Control::Stop(RunStatus::PrecisionLost {
                 attack,

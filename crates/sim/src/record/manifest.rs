@@ -69,12 +69,7 @@ pub fn hash_file(path: &Path) -> Result<(u64, String), RecordError> {
         n_total += n as u64;
         h.update(&buf[..n]);
     }
-    let hex = h.finalize().iter().fold(String::new(), |mut s, b| {
-        use std::fmt::Write as _;
-        let _ = write!(s, "{b:02x}");
-        s
-    });
-    Ok((n_total, hex))
+    Ok((n_total, crate::record::meta::hex_digest(&h.finalize())))
 }
 
 fn relative(dir: &Path, p: &Path) -> String {

@@ -24,12 +24,18 @@ use crate::record::ChannelSpec;
 /// crate).
 #[must_use]
 pub fn sha256_hex(bytes: &[u8]) -> String {
-    let digest = Sha256::digest(bytes);
-    let mut s = String::with_capacity(64);
-    for b in digest {
-        s.push_str(&format!("{b:02x}"));
-    }
-    s
+    hex_digest(&Sha256::digest(bytes))
+}
+
+/// A digest as lower-case hex digits, two per byte.
+pub(crate) fn hex_digest(digest: &[u8]) -> String {
+    use std::fmt::Write as _;
+    digest
+        .iter()
+        .fold(String::with_capacity(2 * digest.len()), |mut s, b| {
+            let _ = write!(s, "{b:02x}");
+            s
+        })
 }
 
 /// The integrator part of [`RunMeta`].

@@ -92,8 +92,10 @@ impl Meter {
             trajectory,
             cols: Vec::new(),
         };
-        meter.cols = meter.columns_of(model);
-        meter.traj_row = vec![0.0; meter.cols.len()];
+        if trajectory {
+            meter.cols = meter.columns_of(model);
+            meter.traj_row = vec![0.0; meter.cols.len()];
+        }
         Ok(meter)
     }
 
@@ -103,8 +105,10 @@ impl Meter {
         c
     }
 
-    pub(super) fn trajectory_columns(&self) -> Vec<String> {
-        self.cols.clone()
+    /// The trajectory's column names (empty without a trajectory); taken,
+    /// not copied: they are needed once, for the channel declaration.
+    pub(super) fn trajectory_columns(&mut self) -> Vec<String> {
+        std::mem::take(&mut self.cols)
     }
 
     fn columns_of(&self, model: &ClosedLoop) -> Vec<String> {
