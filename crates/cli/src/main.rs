@@ -142,10 +142,12 @@ enum Command {
         /// or `--set attack[0].kappa=0.1` (repeatable; docs/scenario-format.md).
         #[arg(long = "set", value_name = "KEY=VALUE")]
         set: Vec<Override>,
-        /// Output directory (eavesdrop.csv, eavesdrop.json, figure).
+        /// Output directory (eavesdrop.csv, eavesdrop.json, figure; with
+        /// --mask: privacy_study.csv/.json of that one kind).
         #[arg(long, default_value = "out/eavesdrop")]
         out: PathBuf,
-        /// Also write the Markdown report here (e.g. docs/eavesdrop-paper.md).
+        /// Also write the Markdown report here (e.g. docs/eavesdrop-paper.md);
+        /// not with --mask.
         #[arg(long)]
         doc: Option<PathBuf>,
         /// Mask kind to attack with both eavesdroppers instead of the paper-mask
@@ -189,8 +191,8 @@ enum Command {
     Microgrid {
         /// Microgrid scenario file (default: the embedded scenarios/microgrid.toml).
         scenario: Option<PathBuf>,
-        /// Override a scenario value before validation, e.g. `--set gains.q=2`
-        /// or `--set attack[0].kappa=0.1` (repeatable; docs/scenario-format.md).
+        /// Override a microgrid scenario value before validation, e.g.
+        /// `--set attack[0].kappa=0.1` (repeatable; docs/scenario-format.md).
         #[arg(long = "set", value_name = "KEY=VALUE")]
         set: Vec<Override>,
         /// Controller(s) to run (default: both, with comparison figures).
@@ -568,6 +570,11 @@ fn dispatch(cli: Cli) -> Result<u8, Failure> {
             doc,
             mask,
         } => {
+            if mask.is_some() && doc.is_some() {
+                return Err(invalid(anyhow::anyhow!(
+                    "--doc writes the paper-mask study's report; with --mask use `paboc privacy-study --kinds KIND --doc FILE`"
+                )));
+            }
             let p = prepare(scenario.as_deref(), &set, None, &out, wait_lock)?;
             let r = match mask {
                 Some(kind) => privacy_study_cmd::eavesdrop_mask_cmd(&p.s, &p.designs, &kind, &out),

@@ -2,11 +2,8 @@
 //! parameters, `run` warns before integrating when its end lies beyond it,
 //! and the run then stops there with `precision_lost` (exit 1).
 
-use std::process::Command;
-
-fn paboc() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_paboc"))
-}
+mod common;
+use common::paboc;
 
 /// The number after `t ≈ ` in `text`.
 fn t_after(text: &str) -> f64 {

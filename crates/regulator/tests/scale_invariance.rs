@@ -225,7 +225,9 @@ impl SplitMix64 {
 
 /// A random (A, B), with probability 1/2 an unstable mode hidden from B by a
 /// similarity; sometimes A is diagonal (decoupled states).
-fn random_pair(g: &mut SplitMix64, n: usize) -> (DMatrix<f64>, DMatrix<f64>) {
+/// A random pair (A, B) and whether it hides an unstable mode from B (then
+/// it is not stabilizable, by construction).
+fn random_pair(g: &mut SplitMix64, n: usize) -> (DMatrix<f64>, DMatrix<f64>, bool) {
     let m = 1 + (n / 3);
     let hidden = g.next() > 0.0;
     let diagonal = g.next() > 0.5;
@@ -251,7 +253,7 @@ fn random_pair(g: &mut SplitMix64, n: usize) -> (DMatrix<f64>, DMatrix<f64>) {
         a = &t * a * &ti;
         b = &t * b;
     }
-    (a, b)
+    (a, b, hidden)
 }
 
 fn verdict(a: &DMatrix<f64>, b: &DMatrix<f64>) -> bool {
@@ -271,8 +273,13 @@ proptest! {
     #[test]
     fn rescaling_never_changes_the_verdict(n in 1usize..=8, seed in any::<u64>()) {
         let mut g = SplitMix64(seed);
-        let (a, b) = random_pair(&mut g, n);
+        let (a, b, hidden) = random_pair(&mut g, n);
         let v = verdict(&a, &b);
+        // A hidden unstable mode is found (the verdict is checked against the
+        // construction, not only against itself under rescaling).
+        if hidden {
+            prop_assert!(!v, "hidden unstable mode not detected");
+        }
         // The dual test sees the same verdict on (Aᵀ, Bᵀ).
         prop_assert_eq!(check_detectable(&a.transpose(), &b.transpose()).is_ok(), v);
         for _ in 0..4 {
