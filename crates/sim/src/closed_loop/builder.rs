@@ -254,6 +254,7 @@ impl ClosedLoopBuilder {
             x0,
             kernel,
             fast: true,
+            analytic_jacobian: true,
         };
         cl.set_parallel(self.parallel);
         Ok(cl)

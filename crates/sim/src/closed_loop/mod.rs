@@ -213,6 +213,8 @@ pub struct ClosedLoop {
     kernel: Option<kernel::Kernel>,
     /// Whether [`OdeSystem::rhs`] uses the kernel when there is one.
     fast: bool,
+    /// Whether [`OdeSystem::jacobian`] offers the kernel's analytic Jacobian.
+    analytic_jacobian: bool,
 }
 
 impl std::fmt::Debug for ClosedLoop {
@@ -281,6 +283,21 @@ impl ClosedLoop {
     /// layer traits) or back on where available.
     pub fn set_fast_path(&mut self, on: bool) {
         self.fast = on;
+    }
+
+    /// Whether [`OdeSystem::jacobian`] returns the analytic ∂f/∂y of the fast
+    /// path (default `true`; `false`: the stiff solvers difference the RHS on
+    /// the sparsity pattern, as they do for a loop with user-defined layers).
+    pub fn set_analytic_jacobian(&mut self, on: bool) {
+        self.analytic_jacobian = on;
+    }
+
+    /// Whether [`OdeSystem::jacobian`] has an analytic Jacobian to offer
+    /// (fast path on and not switched off with
+    /// [`ClosedLoop::set_analytic_jacobian`]).
+    #[must_use]
+    pub fn has_analytic_jacobian(&self) -> bool {
+        self.analytic_jacobian && self.uses_fast_path()
     }
 
     /// Estimated bytes one fast-path [`OdeSystem::rhs`] call at a new t reads
@@ -491,6 +508,28 @@ impl OdeSystem for ClosedLoop {
             }
         }
         self.rhs_checked(t, y, dy)
+    }
+
+    /// The fast path's analytic ∂f/∂y (`closed_loop/kernel/jacobian.rs`);
+    /// `None` (finite differences) without a fast path, when switched off,
+    /// or when some entry is not finite at `(t, y)`.
+    fn jacobian(
+        &mut self,
+        t: f64,
+        y: &[f64],
+        jac: &mut crate::integrate::Jacobian,
+    ) -> Option<Result<(), SimError>> {
+        if !self.has_analytic_jacobian() {
+            return None;
+        }
+        let t_attack = t.min(self.attack_time_cap);
+        let k = self.kernel.as_mut()?;
+        if k.jacobian(&self.graph, t, t_attack, y, jac) {
+            Some(Ok(()))
+        } else {
+            jac.fill_zero();
+            None
+        }
     }
 
     fn sparsity(&self) -> Option<&SparsityPattern> {

@@ -41,6 +41,7 @@ use paboc_graph::SignedDigraph;
 
 mod assemble;
 mod body;
+mod jacobian;
 mod tables;
 
 use body::Ctx;
@@ -130,6 +131,8 @@ pub(crate) struct Kernel {
     v: Vec<f64>,
     /// Spread the per-follower loop over rayon's threads for large N.
     pub(crate) parallel: bool,
+    /// Scratch of [`Kernel::jacobian`].
+    jac_scratch: jacobian::JacScratch,
 }
 
 impl Kernel {
@@ -222,6 +225,7 @@ impl Kernel {
             xi: vec![0.0; GATHER_CHUNK * l],
             v: vec![0.0; max_m],
             parallel: true,
+            jac_scratch: jacobian::JacScratch::default(),
         })
     }
 
