@@ -118,3 +118,45 @@ fn jacobian_is_withheld_without_the_fast_path_or_when_switched_off() {
     model.set_fast_path(false);
     assert!(model.jacobian(1.0, &y, &mut jac).is_none());
 }
+
+/// The paper's proposed run (default ROS34PW2, rtol 1e-6) with the analytic
+/// Jacobian and with finite differences: the case-study metrics agree within
+/// 1 % (the accuracy test's criterion against a tight run), and the
+/// analytic run spends right-hand sides only on ∂f/∂t (one per Jacobian).
+#[test]
+fn analytic_and_finite_difference_runs_agree() {
+    use paboc_sim::run::{RunConfig, run};
+    let mut scenario = Scenario::paper();
+    let designs = design_all(&scenario).unwrap();
+    let mut cfg = RunConfig::new(Protocol::Proposed);
+    cfg.trajectory = false;
+    let analytic = run(&scenario, &designs, &cfg).unwrap();
+    scenario.integrator.analytic_jacobian = false;
+    let fd = run(&scenario, &designs, &cfg).unwrap();
+    for r in [&analytic, &fd] {
+        assert_eq!(r.summary.status.describe(), "completed");
+    }
+    let (sa, sf) = (
+        &analytic.summary.integrator.stats,
+        &fd.summary.integrator.stats,
+    );
+    assert_eq!(
+        sa.jacobian_rhs_evals, sa.jacobian_evals,
+        "one ∂f/∂t evaluation per Jacobian"
+    );
+    assert!(
+        sf.jacobian_rhs_evals > 5 * sf.jacobian_evals,
+        "coloured differences: several per Jacobian"
+    );
+    let windows = [(5.0, 8.0), (10.0, 20.0)];
+    for (t0, t1) in windows {
+        let (a, b) = (
+            analytic.max_dist(t0, t1).unwrap(),
+            fd.max_dist(t0, t1).unwrap(),
+        );
+        assert!(
+            (a - b).abs() <= (0.01 * b.abs()).max(1e-6),
+            "max dist [{t0}, {t1}]: analytic {a:e} vs finite differences {b:e}"
+        );
+    }
+}

@@ -45,6 +45,12 @@
 //! can change the step sequence). A derivative that comes
 //! out non-finite on the fast path is recomputed through the traits, which
 //! report a typed error. User attacks of any type stay on the fast path.
+//! The fast path also gives the stiff integrators the loop's analytic
+//! Jacobian ∂f/∂y ([`OdeSystem::jacobian`], derived in
+//! `kernel/jacobian.rs`, checked against central differences in
+//! `tests/jacobian.rs`); a loop with user-defined layers, or one built with
+//! [`ClosedLoop::set_analytic_jacobian`]`(false)`, gets coloured finite
+//! differences on its sparsity pattern instead.
 //!
 //! [`LtiFollower`]: paboc_plant::LtiFollower
 

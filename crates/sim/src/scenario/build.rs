@@ -139,7 +139,9 @@ impl Scenario {
                 ),
             });
         }
-        self.builder(|i| &designs[i], protocol)?.build()
+        let mut model = self.builder(|i| &designs[i], protocol)?.build()?;
+        model.set_analytic_jacobian(self.integrator.analytic_jacobian);
+        Ok(model)
     }
 
     /// The builder filled with this scenario's network under `protocol`: a

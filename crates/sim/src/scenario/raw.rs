@@ -356,6 +356,10 @@ pub struct RawIntegrator {
     /// Step budget.
     #[serde(default)]
     pub max_steps: Option<Spanned<i64>>,
+    /// `analytic` (default) or `finite-differences`: where the stiff
+    /// methods take ∂f/∂y from.
+    #[serde(default)]
+    pub jacobian: Option<Spanned<String>>,
 }
 
 /// `[figures]`.

@@ -26,8 +26,8 @@
 //! (`closed_loop/pattern.rs`); `tests/jacobian.rs` checks every entry
 //! against central differences.
 
-use paboc_graph::SignedDigraph;
 use crate::integrate::Jacobian;
+use paboc_graph::SignedDigraph;
 
 use super::{Kernel, dot, norm};
 

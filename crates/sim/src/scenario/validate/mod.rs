@@ -283,6 +283,10 @@ pub struct IntegratorSettings {
     pub max_step: Option<f64>,
     /// Step budget.
     pub max_steps: u64,
+    /// Whether the stiff methods use the fast path's analytic Jacobian
+    /// (`integrator.jacobian = "analytic"`, the default) or finite
+    /// differences on the sparsity pattern (`"finite-differences"`).
+    pub analytic_jacobian: bool,
 }
 
 /// Figure settings.

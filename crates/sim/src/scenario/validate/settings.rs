@@ -155,8 +155,25 @@ impl Ctx<'_> {
             }
             None => 50_000_000,
         };
+        let analytic_jacobian = match integ.and_then(|s| s.jacobian.as_ref()) {
+            Some(p) => match p.get_ref().as_str() {
+                "analytic" => true,
+                "finite-differences" => false,
+                other => {
+                    return Err(self.err(
+                        p.span(),
+                        "integrator.jacobian",
+                        format!(
+                            "unknown Jacobian `{other}` (expected `analytic` or `finite-differences`)"
+                        ),
+                    ));
+                }
+            },
+            None => true,
+        };
         Ok(IntegratorSettings {
             method,
+            analytic_jacobian,
             rtol,
             atol,
             step,
