@@ -153,6 +153,7 @@ mod control;
 mod driver;
 mod explicit;
 mod jacobian;
+mod krylov;
 mod linear;
 mod options;
 mod rosenbrock;
@@ -162,7 +163,8 @@ mod stepper;
 
 pub use self::driver::{Outcome, Status, integrate};
 pub use self::jacobian::{FdError, Jacobian, finite_difference_jacobian};
-pub use self::linear::{AutoLu, DenseLu, LinearSolver, SingularMatrix, SparseLu};
+pub use self::krylov::IluGmres;
+pub use self::linear::{AutoLu, DenseLu, LinearChoice, LinearSolver, SingularMatrix, SparseLu};
 pub use self::options::{Method, Options, OptionsBuilder, RosenbrockScheme, Tolerance};
 pub use self::solver::{Solver, Stats};
 pub use self::sparsity::{ColumnColouring, SparsityPattern};

@@ -16,6 +16,7 @@ use faer::sparse::linalg::lu::{LuRef, NumericLu, SymbolicLu, factorize_symbolic_
 use faer::sparse::{SparseColMatRef, SymbolicSparseColMatRef};
 use faer::{Conj, MatMut, Par};
 
+use crate::IluGmres;
 use crate::Jacobian;
 use crate::jacobian::Storage;
 
@@ -45,6 +46,16 @@ pub trait LinearSolver {
     /// [`SparsityPattern`] (the solver then allocates `nnz` values instead of `n²`).
     fn prefers_sparse(&self) -> bool {
         false
+    }
+
+    /// Iterations of an iterative solver over all solves so far (0 for a direct one).
+    fn iterations(&self) -> u64 {
+        0
+    }
+
+    /// Solves so far that missed their tolerance (their result was NaN; 0 for a direct one).
+    fn failed_solves(&self) -> u64 {
+        0
     }
 }
 
@@ -432,26 +443,84 @@ impl LinearSolver for SparseLu {
     }
 }
 
-/// Dense LU for small systems, sparse LU (faer) for large ones with a declared pattern: the
-/// default linear solver of the simulation driver.
+/// Which linear solver [`AutoLu::choose`] builds.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum LinearChoice {
+    /// By dimension: [`AutoLu::for_dim`].
+    #[default]
+    Auto,
+    /// [`DenseLu`] at any size.
+    Dense,
+    /// [`SparseLu`] at any size.
+    SparseLu,
+    /// [`IluGmres`] at any size.
+    Gmres,
+}
+
+impl LinearChoice {
+    /// The scenario-file name (`auto`, `dense`, `sparse-lu`, `gmres`).
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Auto => "auto",
+            Self::Dense => "dense",
+            Self::SparseLu => "sparse-lu",
+            Self::Gmres => "gmres",
+        }
+    }
+
+    /// The choice named `name` ([`LinearChoice::name`]), `None` for any other text.
+    pub fn from_name(name: &str) -> Option<Self> {
+        [Self::Auto, Self::Dense, Self::SparseLu, Self::Gmres]
+            .into_iter()
+            .find(|c| c.name() == name)
+    }
+}
+
+/// Dense LU for small systems, sparse LU (faer) for large ones with a declared pattern, and
+/// ILU(0)-preconditioned GMRES for very large ones: the default linear solver of the
+/// simulation driver.
 #[derive(Debug)]
 pub enum AutoLu {
     /// [`DenseLu`] (boxed, like the sparse variant: the enum stays one pointer wide).
     Dense(Box<DenseLu>),
     /// [`SparseLu`] (boxed: it is much larger than the dense variant).
     Sparse(Box<SparseLu>),
+    /// [`IluGmres`] (boxed).
+    Gmres(Box<IluGmres>),
 }
 
 impl AutoLu {
     /// From this dimension on, [`AutoLu::for_dim`] picks the sparse LU.
     pub const SPARSE_FROM: usize = 400;
 
-    /// Dense below [`AutoLu::SPARSE_FROM`] unknowns, sparse from there on.
+    /// From this dimension on, [`AutoLu::for_dim`] picks [`IluGmres`].
+    pub const GMRES_FROM: usize = 20_000;
+
+    /// Dense below [`AutoLu::SPARSE_FROM`] unknowns, sparse LU from there, GMRES from
+    /// [`AutoLu::GMRES_FROM`] on.
     pub fn for_dim(dim: usize) -> Self {
-        if dim >= Self::SPARSE_FROM {
-            Self::Sparse(Box::default())
-        } else {
-            Self::Dense(Box::default())
+        Self::choose(LinearChoice::Auto, dim)
+    }
+
+    /// The solver `choice` names (`Auto`: as [`AutoLu::for_dim`]).
+    pub fn choose(choice: LinearChoice, dim: usize) -> Self {
+        match choice {
+            LinearChoice::Dense => Self::Dense(Box::default()),
+            LinearChoice::SparseLu => Self::Sparse(Box::default()),
+            LinearChoice::Gmres => Self::Gmres(Box::default()),
+            LinearChoice::Auto if dim >= Self::GMRES_FROM => Self::Gmres(Box::default()),
+            LinearChoice::Auto if dim >= Self::SPARSE_FROM => Self::Sparse(Box::default()),
+            LinearChoice::Auto => Self::Dense(Box::default()),
+        }
+    }
+
+    /// Name of the solver in use (`dense`, `sparse-lu`, `gmres`).
+    pub fn name(&self) -> &'static str {
+        match self {
+            Self::Dense(_) => LinearChoice::Dense.name(),
+            Self::Sparse(_) => LinearChoice::SparseLu.name(),
+            Self::Gmres(_) => LinearChoice::Gmres.name(),
         }
     }
 }
@@ -461,6 +530,7 @@ impl LinearSolver for AutoLu {
         match self {
             Self::Dense(l) => l.factor(jac, shift),
             Self::Sparse(l) => l.factor(jac, shift),
+            Self::Gmres(l) => l.factor(jac, shift),
         }
     }
 
@@ -468,6 +538,7 @@ impl LinearSolver for AutoLu {
         match self {
             Self::Dense(l) => l.solve_in_place(rhs),
             Self::Sparse(l) => l.solve_in_place(rhs),
+            Self::Gmres(l) => l.solve_in_place(rhs),
         }
     }
 
@@ -475,6 +546,21 @@ impl LinearSolver for AutoLu {
         match self {
             Self::Dense(l) => l.prefers_sparse(),
             Self::Sparse(l) => l.prefers_sparse(),
+            Self::Gmres(l) => l.prefers_sparse(),
+        }
+    }
+
+    fn iterations(&self) -> u64 {
+        match self {
+            Self::Gmres(l) => l.iterations(),
+            _ => 0,
+        }
+    }
+
+    fn failed_solves(&self) -> u64 {
+        match self {
+            Self::Gmres(l) => l.failures(),
+            _ => 0,
         }
     }
 }

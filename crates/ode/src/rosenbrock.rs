@@ -323,6 +323,7 @@ impl<L: LinearSolver> Solver<L> {
                 .map_err(|_| StepFail::Singular)?;
             self.lu_shift = shift;
         }
+        let (it0, fail0) = (self.lin.iterations(), self.lin.failed_solves());
         for s in 0..tab.s {
             let (done, rest) = self.stages.split_at_mut(s * n);
             let u = &mut rest[..n];
@@ -350,6 +351,8 @@ impl<L: LinearSolver> Solver<L> {
             self.lin.solve_in_place(u);
             self.stats.linear_solves += 1;
         }
+        self.stats.linear_iterations += self.lin.iterations() - it0;
+        self.stats.linear_failures += self.lin.failed_solves() - fail0;
         let s = tab.s;
         combine(&mut self.y_new, &self.y, 1.0, &tab.m[..s], &self.stages, n);
         self.err.fill(0.0);

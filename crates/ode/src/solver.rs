@@ -28,6 +28,10 @@ pub struct Stats {
     pub lu_factorizations: u64,
     /// Linear solves with a factorisation.
     pub linear_solves: u64,
+    /// Iterations of an iterative linear solver ([`crate::IluGmres`]; 0 for the direct LUs).
+    pub linear_iterations: u64,
+    /// Iterative solves that missed their tolerance (each rejected the step it was in).
+    pub linear_failures: u64,
 }
 
 impl std::ops::AddAssign for Stats {
@@ -41,6 +45,8 @@ impl std::ops::AddAssign for Stats {
         self.jacobian_evals += s.jacobian_evals;
         self.lu_factorizations += s.lu_factorizations;
         self.linear_solves += s.linear_solves;
+        self.linear_iterations += s.linear_iterations;
+        self.linear_failures += s.linear_failures;
     }
 }
 

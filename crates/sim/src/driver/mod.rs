@@ -32,7 +32,7 @@ pub use probes::{PrecisionProbe, StallProbe};
 
 use crate::SimError;
 use crate::integrate::{
-    AutoLu, Method, OdeSystem, Options, RestartStep, Solver, Stats, StepError, StepOk,
+    AutoLu, LinearChoice, Method, OdeSystem, Options, RestartStep, Solver, Stats, StepError, StepOk,
 };
 
 /// Why a run ended.
@@ -245,6 +245,8 @@ pub struct DriverSettings {
     pub record_interval: f64,
     /// A state whose magnitude exceeds this ends the run.
     pub blow_up: f64,
+    /// Linear solver of the stiff methods (`Auto`: by dimension, [`AutoLu::for_dim`]).
+    pub linear: LinearChoice,
 }
 
 /// How a run ended.
@@ -256,6 +258,9 @@ pub struct DriverOutcome {
     pub t_reached: f64,
     /// Work counters of the whole run.
     pub stats: Stats,
+    /// Linear solver of the stiff methods (`dense`, `sparse-lu`, `gmres`; built for every
+    /// method, used only by the implicit ones).
+    pub linear_solver: &'static str,
     /// Segments integrated (breakpoints + 1 when completed).
     pub segments: usize,
 }
@@ -347,6 +352,7 @@ where
         t_reached: t0,
         stats: Stats::default(),
         segments: 1,
+        linear_solver: AutoLu::choose(settings.linear, dim).name(),
     };
     let mut yb = y0.to_vec();
     // The initial state itself must be recordable.
@@ -384,8 +390,14 @@ where
         opts = opts.h0(h.min(seg_end - t0));
     }
     let opts = opts.build()?;
-    // Dense LU for small loops, faer's sparse LU on the Jacobian pattern for large ones.
-    let solver = Solver::with_linear_solver(settings.method, dim, &opts, AutoLu::for_dim(dim))?;
+    // Dense LU for small loops, faer's sparse LU on the Jacobian pattern for large ones,
+    // ILU(0)-GMRES for very large ones (or what the settings name).
+    let solver = Solver::with_linear_solver(
+        settings.method,
+        dim,
+        &opts,
+        AutoLu::choose(settings.linear, dim),
+    )?;
     let mut stepper = match solver.init(&mut *model, t0, y0) {
         Ok(s) => s,
         Err(StepError::Setup(e)) => return Err(e.into()),

@@ -479,6 +479,7 @@ pub fn run_microgrid(scn: &MicrogridScenario, cfg: &MgRunConfig) -> Result<MgRes
         max_steps: scn.integrator.max_steps,
         record_interval: dt,
         blow_up: f64::INFINITY,
+        linear: crate::integrate::LinearChoice::Auto,
     };
     let mut progress = cfg.progress.then(|| {
         ProgressProbe(
@@ -545,6 +546,7 @@ pub fn run_microgrid(scn: &MicrogridScenario, cfg: &MgRunConfig) -> Result<MgRes
         t_reached: last_t,
         integrator: MgIntegratorSummary {
             method: method.name().to_owned(),
+            linear_solver: outcome.linear_solver.to_owned(),
             rtol: scn.integrator.rtol,
             atol: scn.integrator.atol,
             stats,

@@ -23,7 +23,7 @@ use serde::Serialize;
 use crate::SimError;
 use crate::closed_loop::{ClosedLoop, Layout};
 use crate::driver::{DriverSettings, PrecisionProbe, Probe, StallProbe, drive};
-use crate::integrate::{Method, RosenbrockScheme, Stats};
+use crate::integrate::{LinearChoice, Method, RosenbrockScheme, Stats};
 use crate::record::{
     ChannelSpec, CsvMcapRecorder, DataKind, McapExtras, MemoryRecorder, Progress, Recorder,
     RunMeta, units_block, write_json_atomic,
@@ -113,6 +113,9 @@ pub struct PhaseSummary {
 pub struct IntegratorSummary {
     /// Method name.
     pub method: String,
+    /// Linear solver of the stiff methods (`dense`, `sparse-lu`, `gmres`; unused by the
+    /// explicit ones).
+    pub linear_solver: String,
     /// Relative tolerance.
     pub rtol: f64,
     /// Absolute tolerance.
@@ -242,6 +245,7 @@ pub fn simulation(scenario: &Scenario, model: ClosedLoop, cfg: &RunConfig) -> Si
             cfg.atol.unwrap_or(scenario.integrator.atol),
         )
         .max_steps(scenario.integrator.max_steps)
+        .linear_solver(scenario.integrator.linear_solver)
         .blow_up(scenario.simulation.blow_up)
         .phases(scenario.simulation.phases.clone())
         .trajectory(cfg.trajectory)
@@ -313,6 +317,7 @@ pub struct Simulation {
     max_step: Option<f64>,
     initial_step: Option<f64>,
     max_steps: u64,
+    linear: LinearChoice,
     blow_up: f64,
     phases: Vec<[f64; 2]>,
     out_dir: Option<PathBuf>,
@@ -359,6 +364,7 @@ impl Simulation {
             max_step: None,
             initial_step: None,
             max_steps: 50_000_000,
+            linear: LinearChoice::Auto,
             blow_up: 1e12,
             phases: Vec::new(),
             out_dir: None,
@@ -436,6 +442,14 @@ impl Simulation {
     #[must_use]
     pub fn max_steps(mut self, n: u64) -> Simulation {
         self.max_steps = n;
+        self
+    }
+
+    /// Linear solver of the stiff methods (default [`LinearChoice::Auto`]: dense LU,
+    /// sparse LU or ILU(0)-GMRES by the state's dimension).
+    #[must_use]
+    pub fn linear_solver(mut self, choice: LinearChoice) -> Simulation {
+        self.linear = choice;
         self
     }
 
@@ -546,6 +560,7 @@ impl Simulation {
             max_step,
             initial_step,
             max_steps,
+            linear,
             blow_up,
             phases,
             out_dir,
@@ -637,6 +652,7 @@ impl Simulation {
             max_steps,
             record_interval: dt,
             blow_up,
+            linear,
         };
         let y0 = model.initial_state().to_vec();
         let outcome = {
@@ -705,6 +721,7 @@ impl Simulation {
             t_reached: outcome.t_reached,
             integrator: IntegratorSummary {
                 method: method.name().to_owned(),
+                linear_solver: outcome.linear_solver.to_owned(),
                 rtol,
                 atol,
                 stats: outcome.stats,

@@ -360,6 +360,9 @@ pub struct RawIntegrator {
     /// methods take ∂f/∂y from.
     #[serde(default)]
     pub jacobian: Option<Spanned<String>>,
+    /// `auto` (default), `dense`, `sparse-lu` or `gmres`.
+    #[serde(default)]
+    pub linear_solver: Option<Spanned<String>>,
 }
 
 /// `[figures]`.

@@ -287,6 +287,8 @@ pub struct IntegratorSettings {
     /// (`integrator.jacobian = "analytic"`, the default) or finite
     /// differences on the sparsity pattern (`"finite-differences"`).
     pub analytic_jacobian: bool,
+    /// Linear solver of the stiff methods (`integrator.linear_solver`).
+    pub linear_solver: crate::integrate::LinearChoice,
 }
 
 /// Figure settings.

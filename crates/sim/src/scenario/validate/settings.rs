@@ -171,9 +171,26 @@ impl Ctx<'_> {
             },
             None => true,
         };
+        let linear_solver = match integ.and_then(|s| s.linear_solver.as_ref()) {
+            Some(p) => match crate::integrate::LinearChoice::from_name(p.get_ref()) {
+                Some(c) => c,
+                None => {
+                    return Err(self.err(
+                        p.span(),
+                        "integrator.linear_solver",
+                        format!(
+                            "unknown linear solver `{}` (expected `auto`, `dense`, `sparse-lu` or `gmres`)",
+                            p.get_ref()
+                        ),
+                    ));
+                }
+            },
+            None => crate::integrate::LinearChoice::Auto,
+        };
         Ok(IntegratorSettings {
             method,
             analytic_jacobian,
+            linear_solver,
             rtol,
             atol,
             step,
