@@ -171,7 +171,7 @@ impl<L: LinearSolver> Solver<L> {
     }
 
     /// Hairer's starting step (Hairer–Nørsett–Wanner I, §II.4), one extra evaluation.
-    fn initial_step<S>(
+    pub(crate) fn initial_step<S>(
         &mut self,
         system: &mut S,
         t: f64,

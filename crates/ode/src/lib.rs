@@ -1,6 +1,6 @@
 //! Initial-value problems `y' = f(t, y)`, `y(t₀) = y₀`: fixed-step RK4, adaptive
-//! Dormand–Prince 5(4) with dense output, and linearly implicit Rosenbrock (W-)methods for stiff
-//! problems, with dense and sparse LU and coloured finite-difference Jacobians.
+//! Dormand–Prince 5(4) with dense output, and for stiff problems linearly implicit Rosenbrock
+//! (W-)methods and a variable-order BDF/NDF method, with dense and sparse LU and coloured finite-difference Jacobians.
 //!
 //! The problem is described by an [`OdeSystem`] (right-hand side, optional Jacobian, sparsity
 //! pattern, autonomy flag and breakpoints); the solvers know nothing else about it. Two ways
@@ -48,6 +48,25 @@
 //! [`RosenbrockScheme::Rodas4`] (6 stages, order 4(3), L-stable, stiffly accurate) needs the
 //! exact Jacobian for its order and re-evaluates it every step; it has its own 3rd-order dense
 //! output `(1−θ)yₙ + θ(yₙ₊₁ + (1−θ)(d₂ + θd₃))`.
+//!
+//! **BDF** ([`Method::Bdf`], `bdf.rs`): variable order `k = 1..5`, variable step, in Shampine &
+//! Reichelt's quasi-constant step size NDF form. The history is the array of backward
+//! differences `D₀ = yₙ, Dⱼ = ∇ʲyₙ` on the grid `tₙ − jh` (rescaled exactly by `D ← (R·U)ᵀD`
+//! when `h` changes). With `γⱼ = Σₘ₌₁ʲ 1/m`, `αₖ = (1 − κₖ)γₖ` and the NDF coefficients
+//! `κ = (−0.1850, −1/9, −0.0823, −0.0415, 0)`:
+//! ```text
+//! y⁽⁰⁾ = Σⱼ₌₀ᵏ Dⱼ,   ψ = Σⱼ₌₁ᵏ γⱼDⱼ/αₖ,   c = h/αₖ,   solve  c·f(tₙ₊₁, yₙ₊₁) − ψ − (yₙ₊₁ − y⁽⁰⁾) = 0
+//! Newton:  (I − c̄J)·Δ = c·f(y⁽ᵐ⁾) − ψ − (y⁽ᵐ⁾ − y⁽⁰⁾),   y⁽ᵐ⁺¹⁾ = y⁽ᵐ⁾ + 2Δ/(1 + c/c̄)
+//! error estimate (κₖγₖ + 1/(k+1))·(yₙ₊₁ − y⁽⁰⁾),  accept when its norm is ≤ 1
+//! ```
+//! The Jacobian and the LU of `I − c̄J` are kept across steps: the LU is redone when `c/c̄`
+//! leaves `[0.7, 1.3]`, every 20 steps or after a Newton failure, the Jacobian (at the
+//! predictor) only when Newton fails with a stale one or after 50 steps. Newton stops when
+//! `‖Δ‖·min(1, rate)·|eₖ| ≤ 0.1` (at most 4 iterations, one evaluation of `f` each; none at the
+//! accepted state). After `k + 1` steps at constant `h` the order among `k − 1, k, k + 1` with
+//! the largest admissible step is taken. Dense output is the interpolating polynomial of `D`.
+//! [`Stepper::dy`] is the corrector's `f(tₙ₊₁, yₙ₊₁) = (ψ + yₙ₊₁ − y⁽⁰⁾)/c` (to the Newton
+//! tolerance). [`Stats::newton_iterations`] and [`Stats::newton_failures`] count its work.
 //!
 //! **Step control** (`control.rs`): weighted RMS norm
 //! `‖e‖ = sqrt(1/n · Σ (eᵢ / (atolᵢ + rtol·max(|yₙ,ᵢ|, |yₙ₊₁,ᵢ|)))²)`, a step is accepted when
@@ -142,6 +161,10 @@
 //!   Differential Equations II*, 2nd ed., Springer 1996, §IV.7 (code `rodas.f`).
 //! - ROS34PW2: J. Rang, L. Angermann, "New Rosenbrock W-methods of order 3 for partial
 //!   differential algebraic equations of index 1", BIT 45 (2005) 761–787.
+//! - BDF/NDF: L. F. Shampine, M. W. Reichelt, "The MATLAB ODE Suite", SIAM J. Sci. Comput. 18
+//!   (1997) 1–22 (the algorithm as in SciPy's `scipy/integrate/_ivp/bdf.py`); Newton test and
+//!   Jacobian/LU reuse after A. C. Hindmarsh et al., "SUNDIALS: Suite of nonlinear and
+//!   differential/algebraic equation solvers", ACM TOMS 31 (2005) 363–396 (CVODE).
 //! - Sparse finite-difference Jacobians: A. R. Curtis, M. J. D. Powell, J. K. Reid, "On the
 //!   estimation of sparse Jacobian matrices", J. Inst. Math. Appl. 13 (1974) 117–119.
 //! - Sparse LU ordering: T. A. Davis, J. R. Gilbert, S. I. Larimore, E. G. Ng, "A column
@@ -149,6 +172,7 @@
 //! - Stepping interface modelled on diffsol (`OdeSolverMethod::step`, `set_stop_time`,
 //!   `interpolate`), <https://github.com/martinjrobins/diffsol>.
 
+mod bdf;
 mod control;
 mod driver;
 mod explicit;

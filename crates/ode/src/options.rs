@@ -30,16 +30,21 @@ pub enum Method {
     Dopri5,
     /// Adaptive linearly implicit Rosenbrock method for stiff systems.
     Rosenbrock(RosenbrockScheme),
+    /// Variable-order (1–5) variable-step BDF in Shampine & Reichelt's NDF form with a modified
+    /// Newton iteration reusing the Jacobian and the LU across steps; dense output from the
+    /// interpolating polynomial.
+    Bdf,
 }
 
 impl Method {
-    /// Short name (`"rk4"`, `"dopri5"`, `"ros34pw2"`, `"rodas4"`).
+    /// Short name (`"rk4"`, `"dopri5"`, `"ros34pw2"`, `"rodas4"`, `"bdf"`).
     pub fn name(&self) -> &'static str {
         match self {
             Method::Rk4 { .. } => "rk4",
             Method::Dopri5 => "dopri5",
             Method::Rosenbrock(RosenbrockScheme::Ros34pw2) => "ros34pw2",
             Method::Rosenbrock(RosenbrockScheme::Rodas4) => "rodas4",
+            Method::Bdf => "bdf",
         }
     }
 }
@@ -112,7 +117,8 @@ impl Options {
     pub fn record_interval(&self) -> Option<f64> {
         self.dt_rec
     }
-    /// Accepted steps a Jacobian is kept for (`None`: the scheme's default).
+    /// Accepted steps a Jacobian is kept for (`None`: the scheme's default; BDF: 50, and
+    /// sooner when Newton fails to converge).
     pub fn jacobian_max_age(&self) -> Option<u32> {
         self.jacobian_max_age
     }
@@ -160,7 +166,7 @@ impl OptionsBuilder {
         self.o.dt_rec = Some(dt_rec);
         self
     }
-    /// Accepted steps one Jacobian is reused for (Rosenbrock methods), `≥ 1`.
+    /// Accepted steps one Jacobian is reused for at most (Rosenbrock methods, BDF), `≥ 1`.
     pub fn jacobian_max_age(mut self, age: u32) -> Self {
         self.o.jacobian_max_age = Some(age);
         self

@@ -223,11 +223,12 @@ impl RosTableau {
 
 impl<L: LinearSolver> Solver<L> {
     /// Evaluates the Jacobian (analytic or finite differences) at `(t, y)` using `f = f(t, y)`,
-    /// and `∂f/∂t` for non-autonomous systems (Rosenbrock methods only).
+    /// and, when asked (Rosenbrock methods), `∂f/∂t` for non-autonomous systems.
     pub(crate) fn evaluate_jacobian<S>(
         &mut self,
         system: &mut S,
         t: f64,
+        with_time_derivative: bool,
     ) -> Result<(), StepFail<S::Error>>
     where
         S: OdeSystem + ?Sized,
@@ -277,7 +278,7 @@ impl<L: LinearSolver> Solver<L> {
                 .map_err(StepFail::Rhs)?,
             }
         }
-        if !self.autonomous {
+        if with_time_derivative && !self.autonomous {
             let dt = (f64::EPSILON * t.abs().max(1e-5)).sqrt();
             let t_pert = t + dt;
             let dt = t_pert - t;
@@ -309,7 +310,7 @@ impl<L: LinearSolver> Solver<L> {
     {
         let n = self.n;
         if self.need_jac {
-            self.evaluate_jacobian(system, t)?;
+            self.evaluate_jacobian(system, t, true)?;
         }
         let Some(tab) = self.ros.as_ref() else {
             return Err(StepFail::NonFinite);

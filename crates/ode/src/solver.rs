@@ -1,6 +1,7 @@
 //! The reusable [`Solver`]: method, options, work arrays and the stepping state shared by the
 //! stepping API ([`crate::Stepper`]) and the whole-interval driver ([`Solver::run`]).
 
+use crate::bdf::Bdf;
 use crate::jacobian::Jacobian;
 use crate::linear::{DenseLu, LinearSolver};
 use crate::options::{Method, Options, RosenbrockScheme, Tolerance};
@@ -28,6 +29,11 @@ pub struct Stats {
     pub lu_factorizations: u64,
     /// Linear solves with a factorisation.
     pub linear_solves: u64,
+    /// Newton iterations (BDF; each solves once with the LU).
+    pub newton_iterations: u64,
+    /// Newton convergence failures (BDF; each is retried with a fresh Jacobian or a smaller
+    /// step).
+    pub newton_failures: u64,
 }
 
 impl std::ops::AddAssign for Stats {
@@ -41,6 +47,8 @@ impl std::ops::AddAssign for Stats {
         self.jacobian_evals += s.jacobian_evals;
         self.lu_factorizations += s.lu_factorizations;
         self.linear_solves += s.linear_solves;
+        self.newton_iterations += s.newton_iterations;
+        self.newton_failures += s.newton_failures;
     }
 }
 
@@ -57,6 +65,7 @@ pub(crate) enum DenseKind {
     Hermite,
     Dopri,
     Rodas,
+    Bdf,
 }
 
 /// Time-stepping state between calls of `step`.
@@ -117,6 +126,8 @@ pub struct Solver<L: LinearSolver = DenseLu> {
     pub(crate) n: usize,
     pub(crate) lin: L,
     pub(crate) ros: Option<RosTableau>,
+    /// BDF history and work arrays (`Method::Bdf` only).
+    pub(crate) bdf: Option<Bdf>,
     pub(crate) atol: Vec<f64>,
     /// Current state and `f(t, y)`.
     pub(crate) y: Vec<f64>,
@@ -199,8 +210,11 @@ impl<L: LinearSolver> Solver<L> {
             Method::Rk4 { .. } => 4,
             Method::Dopri5 => 6,
             Method::Rosenbrock(_) => MAX_STAGES,
+            Method::Bdf => 0,
         };
-        let is_ros = ros.is_some();
+        let bdf = matches!(method, Method::Bdf).then(|| Bdf::new(dim));
+        // Methods with a Jacobian and an iteration matrix.
+        let is_ros = ros.is_some() || bdf.is_some();
         let sparse_jac = linear.prefers_sparse();
         let v = |len: usize| vec![0.0; len];
         let max_steps = opts.max_steps();
@@ -210,6 +224,7 @@ impl<L: LinearSolver> Solver<L> {
             n: dim,
             lin: linear,
             ros,
+            bdf,
             atol,
             y: v(dim),
             y_new: v(dim),
@@ -312,7 +327,10 @@ impl<L: LinearSolver> Solver<L> {
     {
         let n = self.n;
         self.st.initialised = false;
-        if self.ros.is_some() {
+        if let Some(b) = &mut self.bdf {
+            b.reset();
+        }
+        if self.ros.is_some() || self.bdf.is_some() {
             match system.sparsity() {
                 Some(p) => {
                     if p.dim() != n {
@@ -412,6 +430,7 @@ impl<L: LinearSolver> Solver<L> {
         }
         match self.method {
             Method::Rk4 { step } => self.step_rk4(system, step),
+            Method::Bdf => self.step_bdf(system),
             _ => self.step_adaptive(system),
         }
     }
@@ -431,6 +450,7 @@ impl<L: LinearSolver> Solver<L> {
 
     pub(crate) fn dense_kind(&self) -> DenseKind {
         match &self.ros {
+            None if matches!(self.method, Method::Bdf) => DenseKind::Bdf,
             None if matches!(self.method, Method::Dopri5) => DenseKind::Dopri,
             None => DenseKind::Hermite,
             Some(tab) => match tab.dense {
@@ -476,6 +496,10 @@ impl<L: LinearSolver> Solver<L> {
             return Ok(());
         }
         let kind = self.dense_kind();
+        if let (DenseKind::Bdf, Some(b)) = (kind, &self.bdf) {
+            b.interpolate(t, tq.clamp(t_prev, t), out);
+            return Ok(());
+        }
         if !self.st.dense_ready {
             self.prepare_dense(kind, h);
             self.st.dense_ready = true;
@@ -488,7 +512,7 @@ impl<L: LinearSolver> Solver<L> {
     /// Dense-output coefficients of the last step that depend on the stages.
     fn prepare_dense(&mut self, kind: DenseKind, h: f64) {
         match kind {
-            DenseKind::Hermite => {}
+            DenseKind::Hermite | DenseKind::Bdf => {}
             DenseKind::Dopri => self.prepare_dense_dopri(h),
             DenseKind::Rodas => self.prepare_dense_rodas(),
         }
@@ -501,6 +525,8 @@ impl<L: LinearSolver> Solver<L> {
         // After an accepted step the previous state sits in `y_new`/`f_new`.
         let (y0, y1) = (&self.y_new, &self.y);
         match kind {
+            // Served from the BDF history in `interpolate_core`.
+            DenseKind::Bdf => out.copy_from_slice(y1),
             DenseKind::Hermite => {
                 let (f0, f1) = (&self.f_new, &self.f);
                 for i in 0..n {

@@ -139,7 +139,7 @@ impl<S: OdeSystem, L: LinearSolver> Stepper<S, L> {
 
     /// Dense output at `t ∈ [t_prev(), t()]` into `out` (length `n`), with the method's
     /// interpolant (cubic Hermite for RK4 and ROS34PW2, Shampine's 4th-order extension for
-    /// DOPRI5, RODAS's own for RODAS4). Within `10⁻⁹·h` of `t()` the state itself is returned,
+    /// DOPRI5, RODAS's own for RODAS4, the interpolating polynomial of the history for BDF). Within `10⁻⁹·h` of `t()` the state itself is returned,
     /// so a grid point on the step end is bitwise `y()`.
     ///
     /// # Errors
@@ -197,7 +197,8 @@ impl<S: OdeSystem, L: LinearSolver> Stepper<S, L> {
         &self.solver.y
     }
 
-    /// `f(t(), y())`.
+    /// `f(t(), y())` (BDF: the corrector's value of it, exact to the Newton tolerance; no extra
+    /// evaluation is spent).
     pub fn dy(&self) -> &[f64] {
         &self.solver.f
     }

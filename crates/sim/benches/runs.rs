@@ -18,6 +18,7 @@ fn bench_runs(c: &mut Criterion) {
         ("ros34pw2", Method::Rosenbrock(RosenbrockScheme::Ros34pw2)),
         ("rodas4", Method::Rosenbrock(RosenbrockScheme::Rodas4)),
         ("dopri5", Method::Dopri5),
+        ("bdf", Method::Bdf),
         ("rk4_h1e-4", Method::Rk4 { step: 1e-4 }),
     ];
     for (pname, protocol) in [

@@ -260,7 +260,7 @@ def run(
         Default: the scenario's ``simulation.protocol``.
     t_end, record_interval : float, optional
         Default: the scenario's ``simulation`` values.
-    method : {'rosenbrock', 'dopri5', 'rk4'}, optional
+    method : {'rosenbrock', 'bdf', 'dopri5', 'rk4'}, optional
         Default: the scenario's ``integrator.method``.
     rtol, atol : float, optional
         Integrator tolerances (default: the scenario's).

@@ -150,7 +150,7 @@ def run(
     protocol: Optional[Literal["proposed", "standard"]] = ...,
     t_end: Optional[float] = ...,
     record_interval: Optional[float] = ...,
-    method: Optional[Literal["rosenbrock", "dopri5", "rk4"]] = ...,
+    method: Optional[Literal["rosenbrock", "bdf", "dopri5", "rk4"]] = ...,
     rtol: Optional[float] = ...,
     atol: Optional[float] = ...,
     out_dir: Optional[Union[str, PathLike[str]]] = ...,

@@ -14,7 +14,7 @@ use super::{
     MICROGRID_NAME, MICROGRID_TOML, MaskChoice, MgAttack, MgIntegrator, MicrogridScenario,
     SecondarySettings,
 };
-use crate::integrate::RosenbrockScheme;
+use crate::integrate::{Method, RosenbrockScheme};
 use crate::scenario::{ScenarioError, line_col};
 
 #[derive(Debug, Deserialize)]
@@ -291,14 +291,15 @@ impl MicrogridScenario {
             ));
         }
         let ig = raw.integrator.get_ref();
-        let scheme = match ig.method.get_ref().as_str() {
-            "ros34pw2" => RosenbrockScheme::Ros34pw2,
-            "rodas4" => RosenbrockScheme::Rodas4,
+        let method = match ig.method.get_ref().as_str() {
+            "ros34pw2" => Method::Rosenbrock(RosenbrockScheme::Ros34pw2),
+            "rodas4" => Method::Rosenbrock(RosenbrockScheme::Rodas4),
+            "bdf" => Method::Bdf,
             other => {
                 return Err(ctx.err(
                     ig.method.span(),
                     "integrator.method",
-                    format!("is \"{other}\": must be ros34pw2 or rodas4 (the plant is stiff)"),
+                    format!("is \"{other}\": must be ros34pw2, rodas4 or bdf (the plant is stiff)"),
                 ));
             }
         };
@@ -321,7 +322,7 @@ impl MicrogridScenario {
             record_interval,
             measure_from,
             integrator: MgIntegrator {
-                scheme,
+                method,
                 rtol: ctx.positive(&ig.rtol, "integrator.rtol")?,
                 atol,
                 max_step: ctx.positive(&ig.max_step, "integrator.max_step")?,

@@ -65,7 +65,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::SimError;
 use crate::driver::{Control, DriverSettings, Probe, drive};
-use crate::integrate::{Method, RosenbrockScheme};
+use crate::integrate::Method;
 use crate::record::{
     ChannelSpec, CsvMcapRecorder, DataKind, McapExtras, MemoryRecorder, Progress, Recorder,
     RunMeta, atomic_write, units_block, write_json_atomic,
@@ -160,8 +160,8 @@ pub struct MgAttack {
 /// Integrator settings of a microgrid run.
 #[derive(Debug, Clone, PartialEq)]
 pub struct MgIntegrator {
-    /// Rosenbrock scheme.
-    pub scheme: RosenbrockScheme,
+    /// Integration method (a stiff one: Rosenbrock or BDF).
+    pub method: Method,
     /// Relative tolerance.
     pub rtol: f64,
     /// Absolute tolerance.
@@ -424,7 +424,7 @@ pub fn run_microgrid(scn: &MicrogridScenario, cfg: &MgRunConfig) -> Result<MgRes
         ChannelSpec::new(MG_METRICS, mcols),
         ChannelSpec::new(MG_SECONDARY, scols),
     ];
-    let method = Method::Rosenbrock(scn.integrator.scheme);
+    let method = scn.integrator.method;
     let meta = RunMeta::new(
         &scn.file,
         &scn.source,

@@ -204,6 +204,7 @@ pub fn method_of(scenario: &Scenario) -> Method {
     match scenario.integrator.method {
         IntegratorMethod::Rosenbrock => Method::Rosenbrock(RosenbrockScheme::Ros34pw2),
         IntegratorMethod::Dopri5 => Method::Dopri5,
+        IntegratorMethod::Bdf => Method::Bdf,
         IntegratorMethod::Rk4 => Method::Rk4 {
             step: scenario.integrator.step.unwrap_or(1e-3),
         },

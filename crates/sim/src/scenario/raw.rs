@@ -338,7 +338,7 @@ pub struct RawSimulation {
 #[derive(Debug, Default, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct RawIntegrator {
-    /// `rosenbrock`, `dopri5` or `rk4`.
+    /// `rosenbrock`, `bdf`, `dopri5` or `rk4`.
     #[serde(default)]
     pub method: Option<Spanned<String>>,
     /// Relative tolerance.

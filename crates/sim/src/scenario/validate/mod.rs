@@ -49,6 +49,8 @@ pub enum IntegratorMethod {
     Dopri5,
     /// Fixed-step classic Runge–Kutta 4.
     Rk4,
+    /// Variable-order BDF/NDF (stiff, implicit, Jacobian and LU reuse).
+    Bdf,
 }
 
 /// Where an attack enters.

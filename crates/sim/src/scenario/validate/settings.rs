@@ -105,20 +105,19 @@ impl Ctx<'_> {
     ) -> Result<IntegratorSettings, ScenarioError> {
         let integ = raw_integ.map(Spanned::get_ref);
         let method = match integ.and_then(|s| s.method.as_ref()) {
-            Some(p) => {
-                match p.get_ref().as_str() {
-                    "rosenbrock" => IntegratorMethod::Rosenbrock,
-                    "dopri5" => IntegratorMethod::Dopri5,
-                    "rk4" => IntegratorMethod::Rk4,
-                    other => {
-                        return Err(self.err(
+            Some(p) => match p.get_ref().as_str() {
+                "rosenbrock" => IntegratorMethod::Rosenbrock,
+                "dopri5" => IntegratorMethod::Dopri5,
+                "rk4" => IntegratorMethod::Rk4,
+                "bdf" => IntegratorMethod::Bdf,
+                other => {
+                    return Err(self.err(
                         p.span(),
                         "integrator.method",
-                        format!("unknown method `{other}` (expected `rosenbrock`, `dopri5` or `rk4`)"),
+                        format!("unknown method `{other}` (expected `rosenbrock`, `bdf`, `dopri5` or `rk4`)"),
                     ));
-                    }
                 }
-            }
+            },
             None => IntegratorMethod::Rosenbrock,
         };
         let rtol = match integ.and_then(|s| s.rtol.as_ref()) {
