@@ -1,6 +1,7 @@
 //! The reusable [`Solver`]: method, options, work arrays and the stepping state shared by the
 //! stepping API ([`crate::Stepper`]) and the whole-interval driver ([`Solver::run`]).
 
+use crate::bdf::Bdf;
 use crate::jacobian::Jacobian;
 use crate::linear::{DenseLu, LinearSolver};
 use crate::options::{Method, Options, RosenbrockScheme, Tolerance};
@@ -32,6 +33,11 @@ pub struct Stats {
     pub linear_iterations: u64,
     /// Iterative solves that missed their tolerance (each rejected the step it was in).
     pub linear_failures: u64,
+    /// Newton iterations (BDF; each solves once with the LU).
+    pub newton_iterations: u64,
+    /// Newton convergence failures (BDF; each is retried with a fresh Jacobian or a smaller
+    /// step).
+    pub newton_failures: u64,
 }
 
 impl std::ops::AddAssign for Stats {
@@ -47,6 +53,8 @@ impl std::ops::AddAssign for Stats {
         self.linear_solves += s.linear_solves;
         self.linear_iterations += s.linear_iterations;
         self.linear_failures += s.linear_failures;
+        self.newton_iterations += s.newton_iterations;
+        self.newton_failures += s.newton_failures;
     }
 }
 
@@ -63,6 +71,7 @@ pub(crate) enum DenseKind {
     Hermite,
     Dopri,
     Rodas,
+    Bdf,
 }
 
 /// Time-stepping state between calls of `step`.
@@ -123,6 +132,8 @@ pub struct Solver<L: LinearSolver = DenseLu> {
     pub(crate) n: usize,
     pub(crate) lin: L,
     pub(crate) ros: Option<RosTableau>,
+    /// BDF history and work arrays (`Method::Bdf` only).
+    pub(crate) bdf: Option<Bdf>,
     pub(crate) atol: Vec<f64>,
     /// Current state and `f(t, y)`.
     pub(crate) y: Vec<f64>,
@@ -205,8 +216,11 @@ impl<L: LinearSolver> Solver<L> {
             Method::Rk4 { .. } => 4,
             Method::Dopri5 => 6,
             Method::Rosenbrock(_) => MAX_STAGES,
+            Method::Bdf => 0,
         };
-        let is_ros = ros.is_some();
+        let bdf = matches!(method, Method::Bdf).then(|| Bdf::new(dim));
+        // Methods with a Jacobian and an iteration matrix.
+        let is_ros = ros.is_some() || bdf.is_some();
         let sparse_jac = linear.prefers_sparse();
         let v = |len: usize| vec![0.0; len];
         let max_steps = opts.max_steps();
@@ -216,6 +230,7 @@ impl<L: LinearSolver> Solver<L> {
             n: dim,
             lin: linear,
             ros,
+            bdf,
             atol,
             y: v(dim),
             y_new: v(dim),
@@ -318,7 +333,10 @@ impl<L: LinearSolver> Solver<L> {
     {
         let n = self.n;
         self.st.initialised = false;
-        if self.ros.is_some() {
+        if let Some(b) = &mut self.bdf {
+            b.reset();
+        }
+        if self.ros.is_some() || self.bdf.is_some() {
             match system.sparsity() {
                 Some(p) => {
                     if p.dim() != n {
@@ -418,6 +436,7 @@ impl<L: LinearSolver> Solver<L> {
         }
         match self.method {
             Method::Rk4 { step } => self.step_rk4(system, step),
+            Method::Bdf => self.step_bdf(system),
             _ => self.step_adaptive(system),
         }
     }
@@ -437,6 +456,7 @@ impl<L: LinearSolver> Solver<L> {
 
     pub(crate) fn dense_kind(&self) -> DenseKind {
         match &self.ros {
+            None if matches!(self.method, Method::Bdf) => DenseKind::Bdf,
             None if matches!(self.method, Method::Dopri5) => DenseKind::Dopri,
             None => DenseKind::Hermite,
             Some(tab) => match tab.dense {
@@ -482,6 +502,10 @@ impl<L: LinearSolver> Solver<L> {
             return Ok(());
         }
         let kind = self.dense_kind();
+        if let (DenseKind::Bdf, Some(b)) = (kind, &self.bdf) {
+            b.interpolate(t, tq.clamp(t_prev, t), out);
+            return Ok(());
+        }
         if !self.st.dense_ready {
             self.prepare_dense(kind, h);
             self.st.dense_ready = true;
@@ -494,7 +518,7 @@ impl<L: LinearSolver> Solver<L> {
     /// Dense-output coefficients of the last step that depend on the stages.
     fn prepare_dense(&mut self, kind: DenseKind, h: f64) {
         match kind {
-            DenseKind::Hermite => {}
+            DenseKind::Hermite | DenseKind::Bdf => {}
             DenseKind::Dopri => self.prepare_dense_dopri(h),
             DenseKind::Rodas => self.prepare_dense_rodas(),
         }
@@ -507,6 +531,8 @@ impl<L: LinearSolver> Solver<L> {
         // After an accepted step the previous state sits in `y_new`/`f_new`.
         let (y0, y1) = (&self.y_new, &self.y);
         match kind {
+            // Served from the BDF history in `interpolate_core`.
+            DenseKind::Bdf => out.copy_from_slice(y1),
             DenseKind::Hermite => {
                 let (f0, f1) = (&self.f_new, &self.f);
                 for i in 0..n {

@@ -20,6 +20,7 @@ fn methods() -> Vec<(&'static str, Method)> {
     vec![
         ("ros34pw2", Method::Rosenbrock(RosenbrockScheme::Ros34pw2)),
         ("rodas4", Method::Rosenbrock(RosenbrockScheme::Rodas4)),
+        ("bdf", Method::Bdf),
     ]
 }
 
