@@ -37,11 +37,14 @@ pub const LN_MAX: f64 = 709.782_712_893_384;
 
 /// exp(log_gain)·v, finite whenever the true product is representable.
 ///
-/// Uses the direct product when exp(log_gain) and the product are finite
-/// (then the result is bit-identical to `log_gain.exp() * v`), and
-/// sign(v)·exp(log_gain + ln|v|) otherwise (relative error ≤
-/// |log_gain + ln|v||·ε ≈ 1.6e-13 at the overflow threshold). `v = 0` gives
-/// 0 (the true product of a finite exp(a) with 0). Returns `None` when
+/// Uses the direct product when exp(log_gain) is a normal number and the
+/// product is finite (then the result is bit-identical to
+/// `log_gain.exp() * v`), and sign(v)·exp(log_gain + ln|v|) otherwise:
+/// when exp(log_gain) overflows, or underflows to a subnormal or 0 while v is
+/// large enough for the true product to be a normal number (exp(−800)·1e300
+/// ≈ 3.1e-48, not 0). Relative error of the log-space branch ≤
+/// |log_gain + ln|v||·ε ≈ 1.6e-13 at the overflow threshold. `v = 0` gives 0
+/// (the true product of a finite exp(a) with 0). Returns `None` when
 /// |exp(log_gain)·v| > f64::MAX. Inputs must be finite.
 #[must_use]
 #[inline]
@@ -50,7 +53,7 @@ pub fn exp_times(log_gain: f64, v: f64) -> Option<f64> {
         return Some(0.0);
     }
     let g = log_gain.exp();
-    if g.is_finite() {
+    if g.is_normal() {
         let p = g * v;
         if p.is_finite() {
             return Some(p);
@@ -156,6 +159,21 @@ mod tests {
     use super::*;
     use proptest::prelude::*;
 
+    /// exp(−800) underflows to 0 but exp(−800)·1e300 = e^{−109.24…} is a
+    /// normal number (reference: −800 + 300·ln 10 = −109.2244…, e^that
+    /// = 3.0e-48 by the identity itself, no library value needed).
+    #[test]
+    fn exp_times_survives_an_underflowing_gain() {
+        let p = exp_times(-800.0, 1e300).unwrap();
+        let e = -800.0 + 300.0 * std::f64::consts::LN_10;
+        assert!((p.ln() - e).abs() <= 1e-12 * e.abs(), "{p:e}");
+        assert_eq!(exp_times(-800.0, -1e300).unwrap(), -p);
+        assert_eq!(exp_times(-800.0, 1.0).unwrap(), 0.0);
+        let q = exp_times(800.0, 1e-300).unwrap();
+        let r = (800.0 - 300.0 * std::f64::consts::LN_10).exp();
+        assert!((q - r).abs() <= 1e-12 * r, "{q:e} vs {r:e}");
+    }
+
     #[test]
     fn splitmix_reference_values() {
         // Reference outputs of SplitMix64 for seed 0 (the published algorithm,
@@ -194,19 +212,24 @@ mod tests {
     proptest! {
         #![proptest_config(ProptestConfig { cases: 512, ..ProptestConfig::default() })]
 
-        /// exp_times agrees with the direct product where that is finite and
-        /// with the log-space value (relative 1e-12) where it is not.
+        /// exp_times agrees with the direct product where exp(a) is normal
+        /// and the product finite, and with the log-space value (relative
+        /// 1e-12 in the logarithm) elsewhere — also where exp(a) underflows
+        /// and the direct product would be a wrong 0.
         #[test]
         fn exp_times_is_the_true_product(a in -800.0f64..800.0, v in -1e300f64..1e300) {
-            let direct = a.exp() * v;
+            let g = a.exp();
+            let direct = g * v;
+            let e = a + v.abs().ln();
             match exp_times(a, v) {
-                Some(p) if direct.is_finite() => prop_assert_eq!(p, direct),
-                Some(p) => {
-                    let e = a + v.abs().ln();
+                Some(p) if g.is_normal() && direct.is_finite() => prop_assert_eq!(p, direct),
+                Some(p) if e > -708.0 => {
                     prop_assert!(((p.abs().ln() - e) / e.abs().max(1.0)).abs() < 1e-12);
                     prop_assert_eq!(p.signum(), v.signum());
                 }
-                None => prop_assert!(a + v.abs().ln() > LN_MAX - 1e-9),
+                // The true product is below the normal range itself.
+                Some(p) => prop_assert!(p.abs() < 2.0 * f64::MIN_POSITIVE),
+                None => prop_assert!(e > LN_MAX - 1e-9),
             }
         }
 

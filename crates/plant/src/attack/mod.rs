@@ -200,18 +200,11 @@ impl TimeOrigin {
 }
 
 /// k·exp(arg), ±inf only if the true value is not representable (see the
-/// module docs); 0 for k = 0.
+/// module docs); 0 for k = 0. [`paboc_numeric::exp_times`] with ±inf for its
+/// `None`.
 #[inline]
 pub(crate) fn scaled_exp(k: f64, arg: f64) -> f64 {
-    if k == 0.0 {
-        return 0.0;
-    }
-    let e = arg.exp();
-    if e.is_finite() && e >= f64::MIN_POSITIVE {
-        k * e
-    } else {
-        k.signum() * (k.abs().ln() + arg).exp()
-    }
+    paboc_numeric::exp_times(arg, k).unwrap_or(f64::INFINITY.copysign(k))
 }
 
 fn check_vector(class: &'static str, what: &'static str, v: &[f64]) -> Result<(), PlantError> {
