@@ -5,7 +5,8 @@
 //! [`IluGmres::factor`] computes `M ≈ L̃Ũ` keeping only the entries of M's own pattern
 //! (Saad's IKJ variant, row by row on a CSR copy), and [`IluGmres::solve_in_place`] runs
 //! GMRES on `M Ũ⁻¹L̃⁻¹ z = b`, `x = Ũ⁻¹L̃⁻¹ z`, with modified Gram–Schmidt and Givens rotations,
-//! until `‖b − Mx‖ ≤ tol·‖b‖` (default `tol = 10⁻¹⁰`, restart length 20, at most 400
+//! until the residual `‖b − Mx‖` (the Givens recurrence's value; the true residual is
+//! recomputed at each restart) is `≤ tol·‖b‖` (default `tol = 10⁻¹⁰`, restart length 20, at most 400
 //! iterations). Memory is `O(nnz + m·n)` — no fill — and one iteration costs one sparse
 //! product and two triangular sweeps over the pattern, so the cost per step grows linearly
 //! with the number of unknowns where a direct LU's fill on an expander-like graph does not.
@@ -438,7 +439,14 @@ impl LinearSolver for IluGmres {
             for (o, &a) in x.iter_mut().zip(z.iter()) {
                 *o += a;
             }
-            // True residual r = b − M x (guards against the drift of the recurrence).
+            // Converged by the recurrence's residual |g_k| (exact in exact arithmetic, and
+            // far from rounding at tol = 1e-10): done without another product.
+            if g[k_done].abs() <= target {
+                converged = true;
+                break;
+            }
+            // Restart from the true residual r = b − M x (guards against the recurrence's
+            // drift).
             self.apply_m(x, w);
             for (o, &b) in w.iter_mut().zip(rhs.iter()) {
                 *o = b - *o;

@@ -495,7 +495,7 @@ impl AutoLu {
     pub const SPARSE_FROM: usize = 400;
 
     /// From this dimension on, [`AutoLu::for_dim`] picks [`IluGmres`].
-    pub const GMRES_FROM: usize = 20_000;
+    pub const GMRES_FROM: usize = 1_500;
 
     /// Dense below [`AutoLu::SPARSE_FROM`] unknowns, sparse LU from there, GMRES from
     /// [`AutoLu::GMRES_FROM`] on.
