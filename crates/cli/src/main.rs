@@ -124,6 +124,12 @@ enum Command {
         /// Data files and summary only, no figures.
         #[arg(long)]
         no_figures: bool,
+        /// Record the metrics only: no trajectory channel (no trajectory.csv,
+        /// no trajectory topic in run.mcap) and of the figures only the
+        /// topology. For large swarms: at N = 10⁴ each recorded row of the
+        /// trajectory is ≈ 3.3 MB in trajectory.csv and again in run.mcap.
+        #[arg(long)]
+        no_trajectory: bool,
         /// Stop with status `stalled` when the run advances slower than this
         /// many simulated seconds per wall second (default: span/600; 0: never).
         #[arg(long)]
@@ -539,6 +545,7 @@ fn dispatch(cli: Cli) -> Result<u8, Failure> {
             t_end,
             out,
             no_figures,
+            no_trajectory,
             min_speed,
             allow_failed_checks,
         } => {
@@ -553,6 +560,7 @@ fn dispatch(cli: Cli) -> Result<u8, Failure> {
             let protocol = protocol.map_or(s.simulation.protocol, Protocol::from);
             let mut cfg = p.run_config(protocol, t_end, min_speed);
             cfg.out_dir = Some(out.clone());
+            cfg.trajectory = !no_trajectory;
             let r = run(s, &p.designs, &cfg).map_err(invalid)?;
             record_overrides(&out, &set)?;
             if !no_figures && !sig.stopped() {
