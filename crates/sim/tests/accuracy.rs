@@ -2,9 +2,11 @@
 //! (max distance to the hull over [5, 8] s and [10, 20] s, distance at 20 s)
 //! of the default run agree with a tight-tolerance run (rtol 1e-9,
 //! atol 1e-12) within 1 %, or within an absolute floor of 1e-6 for values
-//! near 0, for both protocols.
+//! near 0, for both protocols; and so does the BDF method at the default
+//! tolerances (same tight reference).
 
 use paboc_sim::design::design_all;
+use paboc_sim::integrate::Method;
 use paboc_sim::run::{RunConfig, RunResult, run};
 use paboc_sim::scenario::{Protocol, Scenario};
 
@@ -62,4 +64,23 @@ fn standard_protocol_pre_attack_phase_matches_a_tight_run() {
         default.max_dist(5.0, 8.0).unwrap(),
         tight.max_dist(5.0, 8.0).unwrap(),
     );
+}
+
+#[test]
+fn bdf_at_default_tolerances_is_within_one_percent_of_a_tight_run() {
+    let scenario = Scenario::paper();
+    let designs = design_all(&scenario).unwrap();
+    let mut cfg = RunConfig::new(Protocol::Proposed);
+    cfg.trajectory = false;
+    cfg.rtol = Some(1e-9);
+    cfg.atol = Some(1e-12);
+    let tight = run(&scenario, &designs, &cfg).unwrap();
+    cfg.rtol = None;
+    cfg.atol = None;
+    cfg.method = Some(Method::Bdf);
+    let bdf = run(&scenario, &designs, &cfg).unwrap();
+    assert_eq!(bdf.summary.status.describe(), "completed");
+    for ((name, a), (_, b)) in metrics(&bdf).into_iter().zip(metrics(&tight)) {
+        close(&format!("bdf: {name}"), a, b);
+    }
 }
