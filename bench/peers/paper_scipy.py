@@ -6,7 +6,9 @@ This is the script a researcher would write to simulate the case study of
 Exponentially Unbounded Attacks on Signed Digraphs" (Wang, Rajabinezhad, Zhang,
 Zuo) with scipy.integrate.solve_ivp. paboc uses it only to measure against
 (speed and agreement of the metrics). It reads the same scenario TOML as the
-Rust tool (default: ../../scenarios/paper.toml relative to this file).
+Rust tool (default: ../../scenarios/paper.toml relative to this file). The
+model (scenario, design, right-hand side, metrics) is paper_model.py, shared
+with the compiled peers (paper_compiled.py).
 
 Closed loop (conventions shared with paboc-sim; edge j -> i: i receives from j)
   xi_i   = sum_j a_ij z~_j - (sum_j |a_ij|) z_i + sum_r g_ir x~_r - (sum_r |g_ir|) z_i
@@ -45,257 +47,14 @@ import tomllib  # noqa: E402
 
 import numpy as np  # noqa: E402
 import scipy  # noqa: E402
-import scipy.linalg as sl  # noqa: E402
 from scipy.integrate import solve_ivp  # noqa: E402
-from scipy.spatial import ConvexHull  # noqa: E402
+
+sys.path.insert(0, str(pathlib.Path(__file__).resolve().parent))
+from paper_model import (  # noqa: E402
+    Model, check_design, process_age_s, record_grid, segments, window_max, write_metrics_csv,
+)
 
 DEFAULT_SCENARIO = pathlib.Path(__file__).resolve().parent / "../../scenarios/paper.toml"
-
-# The paper's design table (paper.md), per follower type, to two decimals.
-PAPER_TABLE = {
-    "type_a": {
-        "Pi": [[-0.67, 1.33], [1.33, -0.67]],
-        "Gamma": [[-1.33, 4.67], [3.33, -4.67]],
-        "K": [[-0.64, -0.10], [-0.10, -0.49]],
-        "H": [[-1.62, 5.46], [3.92, -4.86]],
-    },
-    "type_b": {
-        "Pi": [[1.33, -0.67], [-0.67, 1.33]],
-        "Gamma": [[-0.44, 7.56], [0.89, -7.11]],
-        "K": [[-0.37, -0.59], [-0.93, -0.19]],
-        "H": [[-0.35, 8.09], [2.00, -7.47]],
-    },
-    "type_c": {
-        "Pi": [[1.50, -1.00], [-0.50, 2.00], [0.50, -1.00]],
-        "Gamma": [[0.50, -4.00], [1.00, 5.00]],
-        "K": [[-0.95, 0.0, -0.38], [0.0, -0.65, 0.0]],
-        "H": [[2.12, -5.34], [0.68, 6.29]],
-    },
-}
-
-
-def process_age_s():
-    """Seconds since this process started (Linux /proc), else since script start."""
-    try:
-        with open("/proc/self/stat") as f:
-            fields = f.read().rsplit(")", 1)[1].split()
-        start_ticks = int(fields[19])  # field 22 overall: starttime
-        with open("/proc/uptime") as f:
-            uptime = float(f.read().split()[0])
-        return uptime - start_ticks / os.sysconf("SC_CLK_TCK")
-    except (OSError, ValueError, IndexError):
-        return time.perf_counter() - _T_SCRIPT
-
-
-# ----------------------------------------------------------------------------
-# Design
-# ----------------------------------------------------------------------------
-def regulator(A, B, C, S, R):
-    """Solve A Pi + B Gamma = Pi S, C Pi = R by the Kronecker (vec) system."""
-    n, m = B.shape
-    q = S.shape[0]
-    p = C.shape[0]
-    In, Iq = np.eye(n), np.eye(q)
-    # vec(A Pi) = (I kron A) vec Pi, vec(Pi S) = (S^T kron I) vec Pi (column-major vec)
-    top = np.hstack([np.kron(Iq, A) - np.kron(S.T, In), np.kron(Iq, B)])
-    bot = np.hstack([np.kron(Iq, C), np.zeros((p * q, m * q))])
-    M = np.vstack([top, bot])
-    rhs = np.concatenate([np.zeros(n * q), R.reshape(-1, order="F")])
-    sol, *_ = np.linalg.lstsq(M, rhs, rcond=None)
-    Pi = sol[: n * q].reshape((n, q), order="F")
-    Gamma = sol[n * q :].reshape((m, q), order="F")
-    res = max(np.abs(A @ Pi + B @ Gamma - Pi @ S).max(), np.abs(C @ Pi - R).max())
-    return Pi, Gamma, res
-
-
-def design(ftype, S, R):
-    A, B, C = (np.array(ftype[k], float) for k in "ABC")
-    Q, U = np.array(ftype["Q"], float), np.array(ftype["U"], float)
-    Pi, Gamma, res = regulator(A, B, C, S, R)
-    P = sl.solve_continuous_are(A, B, Q, U)
-    K = -np.linalg.solve(U, B.T @ P)
-    H = Gamma - K @ Pi
-    care_res = np.abs(A.T @ P + P @ A + Q - P @ B @ np.linalg.solve(U, B.T @ P)).max()
-    return dict(A=A, B=B, C=C, Q=Q, U=U, Pi=Pi, Gamma=Gamma, P=P, K=K, H=H,
-                reg_res=res, care_res=care_res)
-
-
-# ----------------------------------------------------------------------------
-# Scenario -> model
-# ----------------------------------------------------------------------------
-class Model:
-    def __init__(self, sc, protocol):
-        self.protocol = protocol
-        self.S = np.array(sc["exosystem"]["S"], float)
-        self.R = np.array(sc["exosystem"]["R"], float)
-        q = self.S.shape[0]
-        self.q = q
-        leaders = sc["leader"]
-        followers = sc["follower"]
-        self.N, self.M = len(followers), len(leaders)
-        fid = {f["id"]: i for i, f in enumerate(followers)}
-        lid = {l["id"]: r for r, l in enumerate(leaders)}
-        self.fids = [f["id"] for f in followers]
-        self.designs = {name: design(t, self.S, self.R) for name, t in sc["follower_type"].items()}
-        self.fd = [self.designs[f["type"]] for f in followers]
-        self.types = [f["type"] for f in followers]
-
-        # state layout
-        self.nx = [d["A"].shape[0] for d in self.fd]
-        self.xoff = np.concatenate([[0], np.cumsum(self.nx)]).astype(int)
-        nxt = int(self.xoff[-1])
-        N, M = self.N, self.M
-        self.iz = nxt
-        self.ith = self.iz + N * q
-        self.irho = self.ith + N
-        self.il = self.irho + N
-        self.dim = self.il + M * q
-
-        # graph
-        self.Adj = np.zeros((N, N))
-        for e in sc["graph"]["edges"]:
-            self.Adj[fid[e["to"]], fid[e["from"]]] += e["weight"]
-        self.G = np.zeros((N, M))
-        for e in sc["graph"]["pinning"]:
-            self.G[fid[e["follower"]], lid[e["leader"]]] += e["gain"]
-        self.deg = np.abs(self.Adj).sum(1) + np.abs(self.G).sum(1)
-
-        g = sc["gains"]
-        self.qg, self.alpha, self.c = g["q"], g["alpha"], g["c"]
-        self.beta_min = g.get("beta_min", 0.0)
-        ml, mf = sc["masks"]["leader"], sc["masks"]["follower"]
-        self.phl, self.sgl, self.dl = ml["phi"], ml["sigma"], ml["delta"]
-        self.offl = np.array(ml["offset"], float)
-        self.phf, self.sgf = mf["phi"], mf["sigma"]
-        self.offf = np.array(mf["offset"], float)
-
-        # attacks (exponential only: the paper's scenario)
-        m_max = max(d["B"].shape[1] for d in self.fd)
-        self.ka = np.zeros((N, m_max))
-        self.kap_a = np.zeros((N, m_max))
-        self.kol = np.zeros((N, q))
-        self.kap_ol = np.zeros((N, q))
-        self.onsets = set()
-        for a in sc.get("attack", []):
-            if a["kind"] != "exponential" or "end" in a:
-                sys.exit(f"peer supports only exponential attacks without end, got {a}")
-            i = fid[a["follower"]]
-            k, kap = np.array(a["k"], float), np.array(a["kappa"], float)
-            if a["layer"] == "actuator":
-                self.ka[i, : len(k)], self.kap_a[i, : len(k)] = k, kap
-            else:
-                self.kol[i], self.kap_ol[i] = k, kap
-            self.onsets.add(float(a["onset"]))
-        if len(self.onsets) > 1:
-            sys.exit("peer supports a single attack onset")
-        self.onset = min(self.onsets) if self.onsets else np.inf
-        self.attack_on = False
-
-        # per-follower precomputed matrices
-        self.PB = [d["P"] @ d["B"] for d in self.fd]  # eps^T P B = (B^T P eps)^T
-        self.y0 = np.zeros(self.dim)
-        for i, f in enumerate(followers):
-            self.y0[self.xoff[i] : self.xoff[i + 1]] = f["x0"]
-        for r, l in enumerate(leaders):
-            self.y0[self.il + r * q : self.il + (r + 1) * q] = l["x0"]
-        self.nrhs = 0
-
-    def rhs(self, t, y):
-        self.nrhs += 1
-        N, M, q, S = self.N, self.M, self.q, self.S
-        Z = y[self.iz : self.ith].reshape(N, q)
-        th = y[self.ith : self.irho]
-        rho = y[self.irho : self.il]
-        XL = y[self.il :].reshape(M, q)
-        if self.protocol == "proposed":
-            Zt = (1.0 + self.phf * np.exp(-self.sgf * t)) * (Z + np.outer(np.exp(-th), self.offf))
-            XLt = (1.0 + self.phl * np.exp(-self.sgl * t)) * (XL + self.offl * np.exp(-self.dl * t))
-        else:
-            Zt, XLt = Z, XL
-        Xi = self.Adj @ Zt + self.G @ XLt - self.deg[:, None] * Z
-        if self.attack_on:
-            ga = self.ka * np.exp(self.kap_a * t)
-            gol = self.kol * np.exp(self.kap_ol * t)
-        else:
-            ga = np.zeros_like(self.ka)
-            gol = 0.0
-        coup = np.exp(th) if self.protocol == "proposed" else th
-        dy = np.empty_like(y)
-        dy[self.iz : self.ith] = (Z @ S.T + coup[:, None] * Xi + gol).ravel()
-        dy[self.ith : self.irho] = self.qg * (Xi * Xi).sum(1)
-        drho = np.zeros(N)
-        if self.protocol == "proposed":
-            den_floor = max(np.exp(-self.c * t * t), self.beta_min)
-        for i, d in enumerate(self.fd):
-            x = y[self.xoff[i] : self.xoff[i + 1]]
-            z = Z[i]
-            m = d["B"].shape[1]
-            u = d["K"] @ x + d["H"] @ z
-            if self.protocol == "proposed":
-                w = (x - d["Pi"] @ z) @ self.PB[i]
-                nw = np.linalg.norm(w)
-                u = u - w / (nw + den_floor) * np.exp(rho[i])
-                drho[i] = self.alpha * nw
-            dy[self.xoff[i] : self.xoff[i + 1]] = d["A"] @ x + d["B"] @ (u + ga[i, :m])
-        dy[self.irho : self.il] = drho
-        dy[self.il :] = (XL @ S.T).ravel()
-        return dy
-
-    # ------------------------------------------------------------------ metrics
-    def metrics(self, ts, Y):
-        """esy_norm (N x T) and dist (N x T) from states Y (dim x T)."""
-        N, M, q = self.N, self.M, self.q
-        T = len(ts)
-        yf = np.empty((N, q, T))
-        for i, d in enumerate(self.fd):
-            yf[i] = d["C"] @ Y[self.xoff[i] : self.xoff[i + 1]]
-        XL = Y[self.il :].reshape(M, q, T)
-        yl = np.einsum("ab,rbt->rat", self.R, XL)
-        esy = (np.einsum("ij,jat->iat", self.Adj, yf) + np.einsum("ir,rat->iat", self.G, yl)
-               - self.deg[:, None, None] * yf)
-        esy_norm = np.linalg.norm(esy, axis=1)
-        dist = np.empty((N, T))
-        for k in range(T):
-            pts = np.vstack([yl[:, :, k], -yl[:, :, k]])
-            dist[:, k] = hull_distances(yf[:, :, k], pts)
-        return esy_norm, dist
-
-
-def seg_dist(p, a, b):
-    ab = b - a
-    den = ab @ ab
-    s = 0.0 if den == 0.0 else min(1.0, max(0.0, (p - a) @ ab / den))
-    return float(np.linalg.norm(p - (a + s * ab)))
-
-
-def hull_distances(ps, pts):
-    """Exact Euclidean distances of the rows of ps to conv(pts), 2-D (0 inside)."""
-    if pts.shape[1] != 2:
-        raise NotImplementedError("peer's hull distance is 2-D only")
-    if not np.all(np.isfinite(pts)):
-        return np.full(len(ps), np.nan)
-    try:
-        h = ConvexHull(pts)
-        v = pts[h.vertices]  # counter-clockwise in 2-D
-        edges = [(v[j], v[(j + 1) % len(v)]) for j in range(len(v))]
-        eq = h.equations  # n . x + b <= 0 inside (unit outward normals)
-    except Exception:  # degenerate (collinear) point set: a segment
-        c = pts.mean(0)
-        dirn = pts - c
-        k = np.argmax(np.linalg.norm(dirn, axis=1))
-        u = dirn[k] / max(np.linalg.norm(dirn[k]), 1e-300)
-        s = dirn @ u
-        edges = [(c + s.min() * u, c + s.max() * u)]
-        eq = None
-    out = np.empty(len(ps))
-    for i, p in enumerate(ps):
-        if not np.all(np.isfinite(p)):
-            out[i] = np.nan
-        elif eq is not None and np.all(eq[:, :2] @ p + eq[:, 2] <= 0.0):
-            out[i] = 0.0
-        else:
-            out[i] = min(seg_dist(p, a, b) for a, b in edges)
-    return out
 
 
 # ----------------------------------------------------------------------------
@@ -322,29 +81,10 @@ def main():
     model = Model(sc, protocol)
 
     if args.design:
-        ok = True
-        np.set_printoptions(precision=4, suppress=True)
-        for name, d in model.designs.items():
-            print(f"== {name}: regulator residual {d['reg_res']:.1e}, CARE residual {d['care_res']:.1e}")
-            for key in ["Pi", "Gamma", "P", "K", "H"]:
-                print(f"{key} =\n{d[key]}")
-            ref = PAPER_TABLE.get(name)
-            if ref:
-                for key, val in ref.items():
-                    err = np.abs(d[key] - np.array(val)).max()
-                    good = err <= 0.0055  # the table is rounded to 2 decimals (half unit + slack)
-                    ok &= bool(good)
-                    print(f"   {key} vs paper table: max |diff| {err:.4f} (<= 0.0055: {'OK' if good else 'MISMATCH'})")
-        print("design matches the paper's table" if ok else "DESIGN MISMATCH")
-        sys.exit(0 if ok else 1)
+        sys.exit(0 if check_design(model) else 1)
 
-    t0 = float(simc.get("t_start", 0.0))
     t_end = float(args.t_end if args.t_end is not None else simc.get("t_end", 20.0))
-    dt = float(simc.get("record_interval", 0.01))
-    blow_up = float(simc.get("blow_up", 1e12))
-    n_rec = int(round((t_end - t0) / dt))
-    t_rec = np.round(t0 + dt * np.arange(n_rec + 1), 12)
-    t_rec[-1] = t_end
+    t0, t_rec, blow_up = record_grid(simc, t_end)
 
     def blow(t, y):
         return blow_up - np.max(np.abs(y))
@@ -352,16 +92,13 @@ def main():
     blow.terminal = True
     blow.direction = -1
 
-    cuts = [t0] + [s for s in sorted(model.onsets) if t0 < s < t_end] + [t_end]
     y = model.y0.copy()
     ts, Ys = [], []
     nfev = njev = nlu = 0
     status = "success"
     t_int = 0.0
-    for a, b in zip(cuts[:-1], cuts[1:]):
-        model.attack_on = a >= model.onset
-        te = t_rec[(t_rec >= a - 1e-12) & (t_rec <= b + 1e-12)]
-        te = np.clip(te, a, b)
+    for a, b, te, attack_on in segments(model, t0, t_end, t_rec):
+        model.attack_on = attack_on
         w0 = time.perf_counter()
         sol = solve_ivp(model.rhs, (a, b), y, method=args.method, t_eval=te,
                         rtol=args.rtol, atol=args.atol, events=blow)
@@ -386,17 +123,7 @@ def main():
     t_met = time.perf_counter() - w0
 
     if args.out:
-        out = pathlib.Path(args.out)
-        out.mkdir(parents=True, exist_ok=True)
-        ids = model.fids
-        cols = ["t"] + [f"esy_norm_{i}" for i in ids] + [f"dist_{i}" for i in ids]
-        data = np.column_stack([t, esy.T, dist.T])
-        np.savetxt(out / "metrics.csv", data, delimiter=",", header=",".join(cols),
-                   comments="", fmt="%.17g")
-
-    def window_max(lo, hi):
-        msk = (t >= lo - 1e-9) & (t <= hi + 1e-9)
-        return float(np.max(dist[:, msk])) if msk.any() else None
+        write_metrics_csv(args.out, model, t, esy, dist)
 
     summary = {
         "peer": "paper_scipy.py",
@@ -414,8 +141,8 @@ def main():
         "rhs_calls": int(model.nrhs),
         "wall_integration_s": t_int,
         "wall_metrics_s": t_met,
-        "max_dist_5_8": window_max(5.0, 8.0),
-        "max_dist_10_20": window_max(10.0, 20.0),
+        "max_dist_5_8": window_max(t, dist, 5.0, 8.0),
+        "max_dist_10_20": window_max(t, dist, 10.0, 20.0),
         "dist_end": float(np.max(dist[:, -1])),
         "dist_end_per_follower": [float(v) for v in dist[:, -1]],
         "numpy": np.__version__,
@@ -423,7 +150,7 @@ def main():
         "python": sys.version.split()[0],
         "openblas_num_threads": os.environ.get("OPENBLAS_NUM_THREADS"),
     }
-    summary["wall_process_s"] = process_age_s()
+    summary["wall_process_s"] = process_age_s(_T_SCRIPT)
     if args.json:
         print(json.dumps(summary))
     else:

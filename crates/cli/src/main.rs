@@ -30,6 +30,7 @@ macro_rules! outln {
     }};
 }
 
+mod bench_cmd;
 mod microgrid_cmd;
 mod output;
 mod perf_cmd;
@@ -234,27 +235,38 @@ enum Command {
         #[arg(long)]
         allow_failed_checks: bool,
     },
-    /// Time our whole process (`run --protocol proposed --no-figures`) against
-    /// the SciPy peer on this machine; print medians, ratios and agreement.
+    /// Time `run --protocol proposed --no-figures` against its peers on this
+    /// machine: SciPy (LSODA, BDF), SUNDIALS CVODE and LSODA with numba
+    /// right-hand sides (bench/peers/, README there); interleaved rounds, then
+    /// per side the medians of the integration time and of the whole process,
+    /// the ratios to paboc, the work counters and the agreement of the metrics.
+    /// Exit 1 when a peer that ran disagrees or fails; a peer whose Python
+    /// modules are missing is skipped with a message naming the module.
     Bench {
-        /// Also run the SciPy peer (bench/peers/paper_scipy.py: LSODA, BDF).
+        /// Also run the peers (bench/peers/paper_scipy.py: LSODA, BDF;
+        /// bench/peers/paper_compiled.py: cvode, lsoda).
         #[arg(long)]
         peer: bool,
-        /// Also run the peer's RK45 (over a minute).
+        /// Also run the SciPy peer's RK45, once after the rounds (over a minute).
         #[arg(long)]
         with_rk45: bool,
-        /// Repetitions of our run.
-        #[arg(long, default_value_t = 11)]
-        runs: usize,
-        /// Repetitions of each peer method (RK45: once).
-        #[arg(long, default_value_t = 3)]
+        /// Interleaved rounds: each runs paboc once and every peer once.
+        #[arg(long, visible_alias = "runs", default_value_t = 9)]
+        rounds: usize,
+        /// Timed in-process runs of each compiled peer per process (after
+        /// one warm-up run; the peer reports their median).
+        #[arg(long, default_value_t = 5)]
         peer_runs: usize,
         /// Scratch directory.
         #[arg(long, default_value = "out/bench")]
         out: PathBuf,
-        /// Python interpreter for the peer.
+        /// Python interpreter for the peers.
         #[arg(long, default_value = "python3")]
         python: String,
+        /// Override a scenario value of paboc's run, e.g.
+        /// `--set integrator.method=bdf` (repeatable; passed to `paboc run`).
+        #[arg(long = "set", value_name = "KEY=VALUE")]
+        set: Vec<String>,
         /// Also print the scaling table: one RHS on generated scenarios
         /// (ns/follower on 1 thread and on rayon, bandwidth bound, peak RSS).
         #[arg(long)]
@@ -676,10 +688,11 @@ fn dispatch(cli: Cli) -> Result<u8, Failure> {
         Command::Bench {
             peer,
             with_rk45,
-            runs,
+            rounds,
             peer_runs,
             out,
             python,
+            set,
             scale,
             scale_sizes,
             scale_child,
@@ -687,15 +700,16 @@ fn dispatch(cli: Cli) -> Result<u8, Failure> {
             if let Some(spec) = scale_child {
                 return perf_cmd::scale_child(&spec).map_err(invalid).map(|()| 0);
             }
-            let args = perf_cmd::BenchArgs {
-                runs,
+            let args = bench_cmd::BenchArgs {
+                rounds,
                 peer_runs,
                 peer: peer || with_rk45,
                 with_rk45,
                 out,
                 python,
+                set,
             };
-            let agree = perf_cmd::bench(&args).map_err(invalid)?;
+            let agree = bench_cmd::bench(&args).map_err(invalid)?;
             if scale {
                 perf_cmd::scale_table(&scale_sizes).map_err(invalid)?;
             }

@@ -8,14 +8,15 @@ use paboc_sim::scenario::Scenario;
 pub(crate) fn print_summary(r: &RunResult) {
     let s = &r.summary;
     outln!(
-        "{} protocol: {} at t = {:.3} s ({} steps, {} rejected, {} RHS evaluations, {:.3} s wall)",
+        "{} protocol: {} at t = {:.3} s ({} steps, {} rejected, {} RHS evaluations, {:.3} s wall, {:.4} s of it integration)",
         s.protocol_name(),
         s.status.describe(),
         s.t_reached,
         s.integrator.stats.steps,
         s.integrator.stats.rejected,
         s.integrator.stats.rhs_evals,
-        s.wall_time_s
+        s.wall_time_s,
+        s.wall_integration_s
     );
     for p in &s.phases {
         let fmt = |v: Option<f64>| v.map_or_else(|| "-".to_owned(), |x| format!("{x:.4e}"));

@@ -171,6 +171,68 @@ fn bench_prints_the_scaling_table() {
     assert_eq!(bad.status.code(), Some(2));
 }
 
+/// `paboc bench --peer` with a stand-in interpreter: the SciPy peer "runs"
+/// and reports metrics that differ from paboc's (exit 1, DIFFER, its
+/// counters and both ratios printed), the compiled peers report a missing
+/// module and are skipped with that module named, and paboc's row carries its
+/// in-process integration time.
+#[test]
+#[cfg(unix)]
+fn bench_peer_rows_skip_missing_modules_and_flag_disagreement() {
+    use std::os::unix::fs::PermissionsExt as _;
+    let d = tmp("bench-peer");
+    std::fs::create_dir_all(&d).unwrap();
+    let fake = d.join("fake-python");
+    std::fs::write(
+        &fake,
+        "#!/bin/sh\ncase \"$1\" in\n*paper_compiled.py) echo \"paper_compiled.py: Python module 'sksundae' is not available (x)\" >&2; exit 3;;\nesac\necho '{\"wall_integration_s\": 0.5, \"rhs_calls\": 1234, \"njev\": 7, \"nlu\": 9, \"max_dist_5_8\": 1.0, \"max_dist_10_20\": 1.0, \"dist_end\": 1.0}'\n",
+    )
+    .unwrap();
+    std::fs::set_permissions(&fake, std::fs::Permissions::from_mode(0o755)).unwrap();
+    let out = paboc()
+        .args(["bench", "--rounds", "2", "--peer", "--python"])
+        .arg(&fake)
+        .arg("--out")
+        .arg(d.join("o"))
+        .output()
+        .expect("runs");
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert_eq!(out.status.code(), Some(1), "{text}");
+    let lsoda = text
+        .lines()
+        .find(|l| l.starts_with("SciPy LSODA"))
+        .unwrap_or_else(|| panic!("{text}"));
+    assert!(
+        lsoda.contains("DIFFER") && lsoda.contains("1234"),
+        "{lsoda}"
+    );
+    // 500 ms of integration against paboc's: a finite ratio is printed.
+    let fields: Vec<&str> = lsoda.split_whitespace().collect();
+    assert!(fields.contains(&"500.00"), "{lsoda}");
+    for peer in ["CVODE (numba RHS)", "LSODA (numba RHS)"] {
+        let row = text
+            .lines()
+            .find(|l| l.starts_with(peer))
+            .unwrap_or_else(|| panic!("{text}"));
+        assert!(
+            row.contains("skipped") && row.contains("'sksundae'"),
+            "{row}"
+        );
+    }
+    let ours = text
+        .lines()
+        .find(|l| l.starts_with("paboc "))
+        .unwrap_or_else(|| panic!("{text}"));
+    let integ: f64 = ours.split_whitespace().nth(3).unwrap().parse().unwrap();
+    assert!(integ > 0.0, "{ours}");
+    let s = summary(&d.join("o/paboc"));
+    let (wall, integ_s) = (
+        s["wall_time_s"].as_f64().unwrap(),
+        s["wall_integration_s"].as_f64().unwrap(),
+    );
+    assert!(integ_s > 0.0 && integ_s < wall, "{integ_s} vs {wall}");
+}
+
 fn summary(dir: &std::path::Path) -> serde_json::Value {
     let text = std::fs::read_to_string(dir.join("summary.json")).expect("summary.json");
     serde_json::from_str(&text).expect("json")

@@ -258,6 +258,12 @@ pub struct DriverOutcome {
     pub stats: Stats,
     /// Segments integrated (breakpoints + 1 when completed).
     pub segments: usize,
+    /// Wall time of the integration alone: the step loop (steps, dense
+    /// output at the record times, restarts at breakpoints) less the time
+    /// spent in the probes' `record` and `step` hooks (metrics, recorders,
+    /// diagnostics). The timer itself (two clock reads per record time and
+    /// per step) is included.
+    pub integration_wall: Duration,
 }
 
 /// Record times t₀ + kΔ; when 1/Δ is an integer n they are computed as
@@ -296,7 +302,9 @@ fn record_all<M>(
     t: f64,
     y: &[f64],
     outcome: &mut DriverOutcome,
+    in_probes: &mut Duration,
 ) -> Result<Option<RunStatus>, SimError> {
+    let entered = Instant::now();
     let mut stop_with = None;
     for p in probes.iter_mut() {
         if let Control::Stop(s) = p.record(model, t, y)? {
@@ -304,6 +312,7 @@ fn record_all<M>(
         }
     }
     outcome.t_reached = t;
+    *in_probes += entered.elapsed();
     Ok(stop_with)
 }
 
@@ -342,12 +351,15 @@ where
     for p in probes.iter_mut() {
         p.start(model, t0, y0)?;
     }
+    let loop_started = Instant::now();
     let mut outcome = DriverOutcome {
         status: RunStatus::Completed,
         t_reached: t0,
         stats: Stats::default(),
         segments: 1,
+        integration_wall: Duration::ZERO,
     };
+    let mut in_probes = Duration::ZERO;
     let mut yb = y0.to_vec();
     // The initial state itself must be recordable.
     if let Some((k, _)) = over_bound(y0, settings.blow_up) {
@@ -360,7 +372,7 @@ where
         }
         return Ok(outcome);
     }
-    if let Some(s) = record_all(model, probes, t0, y0, &mut outcome)? {
+    if let Some(s) = record_all(model, probes, t0, y0, &mut outcome, &mut in_probes)? {
         outcome.status = s;
         for p in probes.iter_mut() {
             p.finish(model, &outcome)?;
@@ -416,7 +428,7 @@ where
             yb.copy_from_slice(stepper.y());
             if over_bound(&yb, settings.blow_up).is_none() && t > outcome.t_reached + eps_t {
                 let m: &M = stepper.system();
-                let _ = record_all(m, probes, t, &yb, &mut outcome)?;
+                let _ = record_all(m, probes, t, &yb, &mut outcome, &mut in_probes)?;
             }
             outcome.status = RunStatus::Interrupted;
             break 'run;
@@ -439,7 +451,7 @@ where
                 break 'run;
             }
             let m: &M = stepper.system();
-            if let Some(s) = record_all(m, probes, t_rec, &yb, &mut outcome)? {
+            if let Some(s) = record_all(m, probes, t_rec, &yb, &mut outcome, &mut in_probes)? {
                 outcome.status = s;
                 break 'run;
             }
@@ -474,11 +486,15 @@ where
             span: (t0, t_end),
         };
         let m: &M = stepper.system();
-        for p in probes.iter_mut() {
-            if let Control::Stop(s) = p.step(m, &info) {
-                outcome.status = s;
-                break 'run;
-            }
+        let entered = Instant::now();
+        let stopped = probes.iter_mut().find_map(|p| match p.step(m, &info) {
+            Control::Stop(s) => Some(s),
+            Control::Continue => None,
+        });
+        in_probes += entered.elapsed();
+        if let Some(s) = stopped {
+            outcome.status = s;
+            break 'run;
         }
         if reached_stop {
             if seg_end >= t_end {
@@ -508,6 +524,7 @@ where
         }
     }
     outcome.stats = *stepper.stats();
+    outcome.integration_wall = loop_started.elapsed().saturating_sub(in_probes);
     drop(stepper);
     for p in probes.iter_mut() {
         p.finish(model, &outcome)?;

@@ -142,6 +142,10 @@ pub struct Summary {
     pub integrator: IntegratorSummary,
     /// Wall time of the integration and recording (s).
     pub wall_time_s: f64,
+    /// Wall time of the integration alone (s): the driver's step loop less
+    /// the probes (metrics, recorders, diagnostics); see
+    /// [`DriverOutcome::integration_wall`](crate::driver::DriverOutcome::integration_wall).
+    pub wall_integration_s: f64,
     /// Per-phase maxima (the scenario's phases, plus the whole run).
     pub phases: Vec<PhaseSummary>,
     /// dist(yᵢ, Co{±y_r}) at the last recorded time, per follower (in
@@ -711,6 +715,7 @@ impl Simulation {
                 segments: outcome.segments,
             },
             wall_time_s: started.elapsed().as_secs_f64(),
+            wall_integration_s: outcome.integration_wall.as_secs_f64(),
             phases,
             final_dist,
             failed_checks,
@@ -764,6 +769,7 @@ const SUMMARY_UNITS: &[(&str, &str)] = &[
     ("t_end", "s"),
     ("t_reached", "s"),
     ("wall_time_s", "s"),
+    ("wall_integration_s", "s"),
     ("phases.t0", "s"),
     ("phases.t1", "s"),
     ("phases.max_dist", "1"),
