@@ -82,7 +82,11 @@
 //! **Linear algebra** (`linear.rs`) behind [`LinearSolver`]: [`DenseLu`] (partial pivoting,
 //! `n³/3` flops per factorisation, sparse triangular solves on the factors' non-zeros),
 //! [`SparseLu`] (faer, COLAMD ordering, symbolic factorisation reused; the Jacobian is then
-//! stored on the pattern) and [`AutoLu`] (sparse from [`AutoLu::SPARSE_FROM`] unknowns on).
+//! stored on the pattern), [`IluGmres`] (`krylov.rs`: restarted GMRES(20) right-preconditioned
+//! with ILU(0) on the pattern, no fill, relative residual 10⁻¹⁰; a solve that misses its
+//! budget returns NaN and the step is retried smaller) and [`AutoLu`] (dense below
+//! [`AutoLu::SPARSE_FROM`] unknowns, sparse LU below [`AutoLu::GMRES_FROM`], GMRES from there;
+//! [`LinearChoice`] overrides). Iterative solves are counted in [`Stats::linear_iterations`].
 //!
 //! All work arrays live in the [`Solver`]; a step allocates nothing.
 //!
