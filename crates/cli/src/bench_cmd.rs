@@ -6,9 +6,11 @@
 //!
 //! - **integration**: each side's own in-process timer around its solver
 //!   (paboc: `wall_integration_s` of `summary.json`, the driver's step loop
-//!   less the metrics and recording, one cold run per process; the SciPy
-//!   peer: `solve_ivp`, one run per process; the compiled peers: the median
-//!   of `--peer-runs` runs after a warm-up run in the same process);
+//!   less the metrics and recording — warm: the median of `--peer-runs`
+//!   in-memory repeats in a second process, `paboc run --timing-runs N`;
+//!   cold: the first run of the timed process; the SciPy peer: `solve_ivp`,
+//!   one run per process; the compiled peers: the median of `--peer-runs`
+//!   runs after a warm-up run in the same process);
 //! - **process**: spawn to exit, as seen from here (includes interpreter
 //!   start-up, imports and the compiled peers' numba compilation).
 //!
@@ -75,6 +77,9 @@ struct Side {
     samples: Vec<Sample>,
     counters: Counters,
     metrics: Option<Metrics>,
+    /// paboc only: medians of the warm in-process integration times, one per
+    /// round (`paboc run --timing-runs N`).
+    warm: Vec<f64>,
     /// Why the side stopped being run (missing module or failure).
     skipped: Option<String>,
     failed: bool,
@@ -87,6 +92,7 @@ impl Side {
             samples: Vec::new(),
             counters: Counters::default(),
             metrics: None,
+            warm: Vec::new(),
             skipped: None,
             failed: false,
         }
@@ -270,6 +276,28 @@ fn run_paboc(exe: &Path, args: &BenchArgs, side: &mut Side) -> Result<()> {
         process_s: wall,
         integration_s: integ,
     });
+    // The warm in-process integration time (as the compiled peers measure
+    // theirs), in a second, untimed process.
+    let mut cmd = Command::new(exe);
+    cmd.args(["run", "--protocol", "proposed", "--no-figures"]);
+    for s in &args.set {
+        cmd.arg("--set").arg(s);
+    }
+    cmd.arg("--timing-runs")
+        .arg(args.peer_runs.max(1).to_string())
+        .arg("--out")
+        .arg(args.out.join("paboc_warm"));
+    let stdout = match run_child(&mut cmd) {
+        Child::Ok { stdout, .. } => stdout,
+        Child::Missing(m) | Child::Failed(m) => bail!("{m}"),
+    };
+    let warm = stdout
+        .lines()
+        .find_map(|l| l.strip_prefix("timing: warm in-process integration median "))
+        .and_then(|r| r.split_whitespace().next())
+        .and_then(|v| v.parse::<f64>().ok())
+        .with_context(|| format!("no warm timing line in: {stdout}"))?;
+    side.warm.push(warm);
     Ok(())
 }
 
@@ -383,7 +411,8 @@ pub fn bench(args: &BenchArgs) -> Result<bool> {
     }
     sides.extend(rk45);
 
-    let (op, oi) = ours.medians().context("no paboc run")?;
+    let (op, oi_cold) = ours.medians().context("no paboc run")?;
+    let oi = median(&mut ours.warm.clone());
     let om = ours.metrics.context("no paboc metrics")?;
     println!(
         "bench: paboc run --protocol proposed --no-figures{} vs the peers, {rounds} interleaved round(s), medians",
@@ -449,11 +478,19 @@ pub fn bench(args: &BenchArgs) -> Result<bool> {
         }
     }
     println!(
-        "process× / integr.× = side's median / paboc's median (above 1: paboc is faster). \
-         Integration: paboc one cold run per process (summary.json wall_integration_s); \
-         SciPy one run per process; compiled peers median of {} in-process runs after a warm-up \
-         (numba compilation is in their process time only). Counters as each side reports them \
-         (-: not reported); agreement: peer vs paboc, within 1 % or 1e-6.",
+        "paboc's integration: {:.2} ms warm (median over rounds of the median of {} in-process runs, \
+         `paboc run --timing-runs`), {:.2} ms cold (the first run of a process, summary.json \
+         wall_integration_s; cold / warm = {:.2}).",
+        1e3 * oi,
+        args.peer_runs.max(1),
+        1e3 * oi_cold,
+        oi_cold / oi
+    );
+    println!(
+        "process× / integr.× = side's median / paboc's median (above 1: paboc is faster); integr.× \
+         against paboc warm. Integration: SciPy one run per process; compiled peers the median of {} \
+         in-process runs after a warm-up (numba compilation is in their process time only). Counters \
+         as each side reports them (-: not reported); agreement: peer vs paboc, within 1 % or 1e-6.",
         args.peer_runs.max(1)
     );
     Ok(all_ok)

@@ -133,6 +133,10 @@ enum Command {
         /// recorded in summary.json as `failed_checks`).
         #[arg(long)]
         allow_failed_checks: bool,
+        /// Internal (`paboc bench`): after the run, repeat it N times in
+        /// memory and print the median of their integration times.
+        #[arg(long, hide = true, default_value_t = 0)]
+        timing_runs: usize,
     },
     /// Eavesdropper study: reconstruct leaders' x_r(0) and followers' ζ_j from
     /// the masked transmissions over windows [0, T] (docs/privacy.md).
@@ -254,7 +258,8 @@ enum Command {
         #[arg(long, visible_alias = "runs", default_value_t = 9)]
         rounds: usize,
         /// Timed in-process runs of each compiled peer per process (after
-        /// one warm-up run; the peer reports their median).
+        /// one warm-up run; the peer reports their median), and of paboc's
+        /// warm integration timing (a second, untimed paboc process per round).
         #[arg(long, default_value_t = 5)]
         peer_runs: usize,
         /// Scratch directory.
@@ -553,6 +558,7 @@ fn dispatch(cli: Cli) -> Result<u8, Failure> {
             no_figures,
             min_speed,
             allow_failed_checks,
+            timing_runs,
         } => {
             let p = prepare(
                 scenario.as_deref(),
@@ -573,6 +579,34 @@ fn dispatch(cli: Cli) -> Result<u8, Failure> {
             output::finish_set(&out, "run", sig).map_err(invalid)?;
             print_summary(&r);
             outln!("files written to {}", out.display());
+            if timing_runs > 0 {
+                let mut warm = cfg.clone();
+                warm.out_dir = None;
+                warm.progress = false;
+                let mut v = Vec::with_capacity(timing_runs);
+                for _ in 0..timing_runs {
+                    v.push(
+                        run(s, &p.designs, &warm)
+                            .map_err(invalid)?
+                            .summary
+                            .wall_integration_s,
+                    );
+                }
+                v.sort_by(f64::total_cmp);
+                let n = v.len();
+                let med = if n % 2 == 1 {
+                    v[n / 2]
+                } else {
+                    0.5 * (v[n / 2 - 1] + v[n / 2])
+                };
+                outln!(
+                    "timing: warm in-process integration median {:.6} s over {} runs (min {:.6} s, max {:.6} s)",
+                    med,
+                    v.len(),
+                    v[0],
+                    v[v.len() - 1]
+                );
+            }
             Ok(sig.code_or(diagnostic_code(&[&r])))
         }
         Command::Eavesdrop {
