@@ -173,7 +173,11 @@ class LsodaPeer:
         usol, ok = self.lsoda(self.address, np.ascontiguousarray(y), te, data=self.data,
                               rtol=self.rtol, atol=self.atol, mxstep=500000)
         cnt = {"nfev": int(self.data[1]), "rhs_calls": int(self.data[1])}
-        return te, usol, bool(ok), "" if ok else "LSODA returned istate <= 0", cnt
+        if not ok:
+            # numbalsoda does not say at which output LSODA stopped (the rows
+            # after it are uninitialised): keep only the segment's initial row.
+            return te[:1], usol[:1], False, "LSODA returned istate <= 0", cnt
+        return te, usol, True, "", cnt
 
     def count_steps(self, a, b, y, attack_on):
         return None  # numbalsoda 0.3.4 keeps LSODA's nst/nje private
