@@ -62,7 +62,7 @@
 //! The Jacobian and the LU of `I − c̄J` are kept across steps: the LU is redone when `c/c̄`
 //! leaves `[0.7, 1.3]`, every 20 steps or after a Newton failure, the Jacobian (at the
 //! predictor) only when Newton fails with a stale one or after 50 steps. Newton stops when
-//! `‖Δ‖·min(1, rate)·|eₖ| ≤ 0.1` (at most 4 iterations, one evaluation of `f` each; none at the
+//! `‖Δ‖·min(1, rate)·|eₖ| ≤ 0.03` (at most 4 iterations, one evaluation of `f` each; none at the
 //! accepted state). After `k + 1` steps at constant `h` the order among `k − 1, k, k + 1` with
 //! the largest admissible step is taken. Dense output is the interpolating polynomial of `D`.
 //! [`Stepper::dy`] is the corrector's `f(tₙ₊₁, yₙ₊₁) = (ψ + yₙ₊₁ − y⁽⁰⁾)/c` (to the Newton
