@@ -195,3 +195,17 @@ fn line_col_counts_characters() {
     assert_eq!(line_col("é\nx", 3), (2, 1));
     assert_eq!(line_col("é", 1), (1, 1));
 }
+
+#[test]
+fn integrator_method_names_parse_and_unknown_ones_list_bdf() {
+    let src = paper_with("method = \"rosenbrock\"", "method = \"bdf\"");
+    let s = Scenario::from_toml_str(&src, "test.toml").unwrap();
+    assert_eq!(s.integrator.method, IntegratorMethod::Bdf);
+    assert_eq!(crate::run::method_of(&s), crate::integrate::Method::Bdf);
+    let e = err_of(&paper_with("method = \"rosenbrock\"", "method = \"bdf2\""));
+    let msg = e.to_string();
+    assert!(
+        msg.contains("integrator.method") && msg.contains("`bdf`"),
+        "{msg}"
+    );
+}
