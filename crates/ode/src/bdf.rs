@@ -274,6 +274,7 @@ impl<L: LinearSolver> Solver<L> {
                 return Err(StepError::MaxStepsExceeded);
             }
             let mut h = bdf.h.min(self.opts.h_max());
+            let h_wanted = h;
             let remaining = t_end - t;
             let last = 1.01 * h >= remaining;
             if last {
@@ -456,6 +457,12 @@ impl<L: LinearSolver> Solver<L> {
             }
             self.st.fail_streak = 0;
             if last {
+                // A step shortened onto the stop time does not shrink the next one: the
+                // history is rescaled back to the step the controller wanted (exact: the
+                // same polynomial).
+                if bdf.h < h_wanted && bdf.n_equal <= bdf.order {
+                    bdf.rescale(h_wanted / bdf.h, n);
+                }
                 self.st.stop = None;
                 return Ok(StepOk::ReachedStop);
             }

@@ -536,3 +536,31 @@ fn max_steps_and_name() {
     }
     assert!(matches!(err, Some(StepError::MaxStepsExceeded)), "{err:?}");
 }
+
+#[test]
+fn frequent_stop_times_do_not_collapse_the_step_size() {
+    let opts = Options::builder().rtol(1e-6).atol(1e-9).build().unwrap();
+    let steps_with = |stops: &[f64]| {
+        let solver = Solver::new(BDF, 2, &opts).unwrap();
+        let mut st = solver
+            .init(Bounded { max_t: 0.0 }, 0.0, &[1.0, 0.0])
+            .unwrap();
+        for &stop in stops {
+            st.set_stop_time(stop).unwrap();
+            while st.step().unwrap() != StepOk::ReachedStop {}
+        }
+        let exact = exact_damped(10.0);
+        assert!((st.y()[0] - exact[0]).abs() < 1e-5);
+        st.stats().accepted
+    };
+    let single = steps_with(&[10.0]);
+    let stops: Vec<f64> = (1..=20).map(|k| 0.5 * f64::from(k)).collect();
+    let many = steps_with(&stops);
+    // Each stop may cost a shortened step, but the step after it starts from the size the
+    // controller wanted, not from the shortened one: 141 steps against 102 (deterministic
+    // counts); restarting each segment from the shortened step took 164.
+    assert!(
+        many <= single + 2 * 20,
+        "{many} steps with 20 stops vs {single} without"
+    );
+}
