@@ -1,4 +1,4 @@
-//! The linear solver behind the Rosenbrock methods.
+//! The linear solver behind the Rosenbrock and BDF methods.
 //!
 //! A Rosenbrock step solves several systems with the one matrix `(1/(hγ))·I − J`; the
 //! [`LinearSolver`] trait factorises that matrix once and solves in place. [`DenseLu`] is the
@@ -42,7 +42,7 @@ pub trait LinearSolver {
     fn solve_in_place(&self, rhs: &mut [f64]);
 
     /// Whether this solver wants the Jacobian stored sparse when the system declares a
-    /// [`SparsityPattern`] (the solver then allocates `nnz` values instead of `n²`).
+    /// [`SparsityPattern`](crate::SparsityPattern) (the solver then allocates `nnz` values instead of `n²`).
     fn prefers_sparse(&self) -> bool {
         false
     }
@@ -223,7 +223,7 @@ impl LinearSolver for DenseLu {
 
 /// Sparse LU of `shift·I − J` with faer (COLAMD column ordering, partial row pivoting;
 /// simplicial or supernodal by faer's own threshold), for large systems whose Jacobian has a
-/// declared [`SparsityPattern`].
+/// declared [`SparsityPattern`](crate::SparsityPattern).
 ///
 /// The structure of `shift·I − J` (the pattern plus the diagonal) and its symbolic
 /// factorisation are computed on the first [`LinearSolver::factor`] and reused while the
