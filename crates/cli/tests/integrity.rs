@@ -216,12 +216,12 @@ fn sigint_during_a_stall_stops_within_100_ms() {
     // seconds. (A step of 1e-9 is now refused up front: it cannot reach
     // t_end within the step budget.)
     let d = tmp("stall");
+    assert!(
+        PAPER_TOML.contains("method = \"bdf\""),
+        "the edited line exists"
+    );
     let src = PAPER_TOML
-        .replacen(
-            "method = \"rosenbrock\"",
-            "method = \"rk4\"\nstep = 1e-6",
-            1,
-        )
+        .replacen("method = \"bdf\"", "method = \"rk4\"\nstep = 1e-6", 1)
         .replacen("record_interval = 0.01", "record_interval = 10.0", 1);
     let f = d.join("stall.toml");
     std::fs::write(&f, src).unwrap();

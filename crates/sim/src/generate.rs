@@ -91,7 +91,7 @@ blow_up = 1.0e12
 phases = [[0.0, 8.0], [5.0, 8.0], [8.0, 10.0], [10.0, 20.0]]
 
 [integrator]
-method = "rosenbrock"
+method = "bdf"
 rtol = 1.0e-6
 atol = 1.0e-9
 "#;

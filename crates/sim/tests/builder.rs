@@ -130,7 +130,7 @@ fn hand_built_paper_network_matches_the_scenario_run() {
 /// so on a fixed step sequence (RK4, h = 1e-3 s) they give the same run to
 /// rounding (held to 1e-10; measured 6.9e-12 proposed, 1.2e-15 standard:
 /// the proposed loop's states carry the large exponential attack and its
-/// compensation). With the adaptive Rosenbrock integrator they need not take
+/// compensation). With an adaptive integrator they need not take
 /// the same steps: a last-bit difference in an error estimate changes the
 /// step-size sequence (measured: proposed 4418 vs 4440 steps), and the
 /// recorded metrics then differ at the level of the integrator's own global
@@ -152,19 +152,28 @@ fn hand_built_generic_path_matches_the_scenario_run() {
         let slow = simulation(&s, generic, &cfg).run().unwrap();
         assert_same(&reference, &slow, 1e-10, "hand-built, generic path, RK4");
 
-        let mut cfg = RunConfig::new(protocol);
-        cfg.trajectory = false;
-        let reference = run(&s, &designs, &cfg).unwrap();
-        let mut generic = by_hand(&s, protocol);
-        generic.set_fast_path(false);
-        let slow = simulation(&s, generic, &cfg).run().unwrap();
+        // Adaptive: ROS34PW2 held to 100·rtol; BDF (the scenario's default,
+        // less accurate at equal rtol: its own error is ≈ 1.6e-5 of a
+        // column's range here) to 1000·rtol — and the generic path has no
+        // analytic Jacobian, so BDF's Newton iterations differ more.
         let rtol = s.integrator.rtol;
-        assert_same(
-            &reference,
-            &slow,
-            100.0 * rtol,
-            "hand-built, generic path, adaptive",
-        );
+        for (method, tol, what) in [
+            (
+                Method::Rosenbrock(paboc_sim::integrate::RosenbrockScheme::Ros34pw2),
+                100.0 * rtol,
+                "hand-built, generic path, ROS34PW2",
+            ),
+            (Method::Bdf, 1000.0 * rtol, "hand-built, generic path, BDF"),
+        ] {
+            let mut cfg = RunConfig::new(protocol);
+            cfg.trajectory = false;
+            cfg.method = Some(method);
+            let reference = run(&s, &designs, &cfg).unwrap();
+            let mut generic = by_hand(&s, protocol);
+            generic.set_fast_path(false);
+            let slow = simulation(&s, generic, &cfg).run().unwrap();
+            assert_same(&reference, &slow, tol, what);
+        }
     }
 }
 

@@ -119,7 +119,7 @@ fn jacobian_is_withheld_without_the_fast_path_or_when_switched_off() {
     assert!(model.jacobian(1.0, &y, &mut jac).is_none());
 }
 
-/// The paper's proposed run (default ROS34PW2, rtol 1e-6) with the analytic
+/// The paper's proposed run (ROS34PW2, rtol 1e-6) with the analytic
 /// Jacobian and with finite differences: the case-study metrics agree within
 /// 1 % (the accuracy test's criterion against a tight run), and the
 /// analytic run spends right-hand sides only on ∂f/∂t (one per Jacobian).
@@ -130,6 +130,9 @@ fn analytic_and_finite_difference_runs_agree() {
     let designs = design_all(&scenario).unwrap();
     let mut cfg = RunConfig::new(Protocol::Proposed);
     cfg.trajectory = false;
+    cfg.method = Some(paboc_sim::integrate::Method::Rosenbrock(
+        paboc_sim::integrate::RosenbrockScheme::Ros34pw2,
+    ));
     let analytic = run(&scenario, &designs, &cfg).unwrap();
     scenario.integrator.analytic_jacobian = false;
     let fd = run(&scenario, &designs, &cfg).unwrap();

@@ -363,7 +363,7 @@ impl Simulation {
             t0: 0.0,
             t_end,
             record_interval: 0.01,
-            method: Method::Rosenbrock(RosenbrockScheme::Ros34pw2),
+            method: Method::Bdf,
             rtol: 1e-6,
             atol: 1e-9,
             max_step: None,

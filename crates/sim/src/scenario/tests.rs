@@ -198,11 +198,17 @@ fn line_col_counts_characters() {
 
 #[test]
 fn integrator_method_names_parse_and_unknown_ones_list_bdf() {
-    let src = paper_with("method = \"rosenbrock\"", "method = \"bdf\"");
-    let s = Scenario::from_toml_str(&src, "test.toml").unwrap();
+    // The paper scenario names BDF, its default since issue 17.
+    let s = Scenario::from_toml_str(PAPER_TOML, "test.toml").unwrap();
     assert_eq!(s.integrator.method, IntegratorMethod::Bdf);
     assert_eq!(crate::run::method_of(&s), crate::integrate::Method::Bdf);
-    let e = err_of(&paper_with("method = \"rosenbrock\"", "method = \"bdf2\""));
+    let src = paper_with("method = \"bdf\"", "method = \"rosenbrock\"");
+    let s = Scenario::from_toml_str(&src, "test.toml").unwrap();
+    assert_eq!(s.integrator.method, IntegratorMethod::Rosenbrock);
+    // No method at all: BDF as well.
+    let s = Scenario::from_toml_str(&paper_with("method = \"bdf\"\n", ""), "test.toml").unwrap();
+    assert_eq!(s.integrator.method, IntegratorMethod::Bdf);
+    let e = err_of(&paper_with("method = \"bdf\"", "method = \"bdf2\""));
     let msg = e.to_string();
     assert!(
         msg.contains("integrator.method") && msg.contains("`bdf`"),

@@ -97,7 +97,7 @@ impl Ctx<'_> {
         })
     }
 
-    /// The `[integrator]` table (defaults: Rosenbrock, rtol 10⁻⁶, atol 10⁻⁹,
+    /// The `[integrator]` table (defaults: BDF, rtol 10⁻⁶, atol 10⁻⁹,
     /// at most 5·10⁷ steps; `rk4` needs a fixed step).
     pub(super) fn integrator(
         &self,
@@ -118,7 +118,7 @@ impl Ctx<'_> {
                     ));
                 }
             },
-            None => IntegratorMethod::Rosenbrock,
+            None => IntegratorMethod::Bdf,
         };
         let rtol = match integ.and_then(|s| s.rtol.as_ref()) {
             Some(v) => self.positive(v, "integrator.rtol")?,
