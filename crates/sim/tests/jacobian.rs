@@ -163,3 +163,21 @@ fn analytic_and_finite_difference_runs_agree() {
         );
     }
 }
+
+/// Where the closed form overflows (ϑ = 800: e^{ϑ} is not a finite f64) the
+/// analytic Jacobian is withheld, so the integrator differences the checked
+/// right-hand side instead of using infinities.
+#[test]
+fn non_finite_analytic_jacobian_is_withheld() {
+    let scenario = Scenario::paper();
+    let designs = design_all(&scenario).unwrap();
+    let mut model = ClosedLoop::new(&scenario, &designs, Protocol::Proposed).unwrap();
+    let lay = model.layout().clone();
+    let mut y = model.initial_state().to_vec();
+    y[lay.theta] = 800.0;
+    y[lay.zeta] = 1.0;
+    let mut jac = Jacobian::zeros(model.dim());
+    assert!(model.jacobian(1.0, &y, &mut jac).is_none());
+    y[lay.theta] = 1.0;
+    assert!(model.jacobian(1.0, &y, &mut jac).is_some());
+}
