@@ -66,6 +66,9 @@ pub struct McapRecorder {
 
 /// The MCAP log time of a row at `t`: `round(t·1e9)` nanoseconds, or why
 /// `t` cannot be stored (non-finite, negative, beyond the `u64` range).
+/// zstd level of the MCAP chunks.
+const ZSTD_LEVEL: u32 = 1;
+
 pub(crate) fn log_time_ns(t: f64) -> Result<u64, &'static str> {
     let ns = (t * 1e9).round();
     if !t.is_finite() {
@@ -231,6 +234,7 @@ impl Recorder for McapRecorder {
         let file = File::create(&self.tmp).map_err(|e| RecordError::io("create", &self.tmp, e))?;
         let opts = mcap::WriteOptions::new()
             .compression(Some(mcap::Compression::Zstd))
+            .compression_level(ZSTD_LEVEL)
             .profile("")
             .library(concat!("paboc-sim ", env!("CARGO_PKG_VERSION")));
         let mut w = opts
