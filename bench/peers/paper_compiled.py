@@ -41,7 +41,6 @@ import time
 _T_SCRIPT = time.perf_counter()
 
 import argparse  # noqa: E402
-import json  # noqa: E402
 import os  # noqa: E402
 import pathlib  # noqa: E402
 import statistics  # noqa: E402
@@ -52,7 +51,7 @@ import numpy as np  # noqa: E402
 
 sys.path.insert(0, str(pathlib.Path(__file__).resolve().parent))
 from paper_model import (  # noqa: E402
-    Model, agreement, process_age_s, record_grid, segments, window_max, windows_summary,
+    Model, agreement, distance_summary, emit, process_age_s, record_grid, segments, windows_summary,
     write_metrics_csv,
 )
 
@@ -310,10 +309,7 @@ def main():
         "rhs_calls": cnt.get("rhs_calls"),
         "counters": cnt,
         "wall_metrics_s": t_met,
-        "max_dist_5_8": window_max(t, dist, 5.0, 8.0),
-        "max_dist_10_20": window_max(t, dist, 10.0, 20.0),
-        "dist_end": float(np.max(dist[:, -1])),
-        "dist_end_per_follower": [float(v) for v in dist[:, -1]],
+        **distance_summary(t, dist),
         "windows": windows_summary(t, esy, dist, phases),
         **peer.version,
         "numba": numba.__version__,
@@ -326,11 +322,7 @@ def main():
         summary["agreement"] = agreement(model, t, esy, dist, ref / "metrics.csv" if ref.is_dir() else ref,
                                          phases)
     summary["wall_process_s"] = process_age_s(_T_SCRIPT)
-    if args.json:
-        print(json.dumps(summary))
-    else:
-        for k, v in summary.items():
-            print(f"{k}: {v}")
+    emit(summary, args.json)
 
 
 if __name__ == "__main__":

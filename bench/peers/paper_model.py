@@ -8,6 +8,7 @@ design check). `paper_scipy.py` integrates `Model.rhs` with SciPy;
 `paper_compiled.py` integrates the numba kernel of `paper_numba.py`, built
 from the same `Model`, with SUNDIALS CVODE or LSODA. See README.md.
 """
+import json
 import os
 import sys
 import time
@@ -306,6 +307,25 @@ def window_max(t, dist, lo, hi):
     """max over followers and record times in [lo, hi] of dist (None if empty)."""
     msk = (t >= lo - 1e-9) & (t <= hi + 1e-9)
     return float(np.max(dist[:, msk])) if msk.any() else None
+
+
+def distance_summary(t, dist):
+    """The case-study distance metrics both peers report (keys as in paboc's summary)."""
+    return {
+        "max_dist_5_8": window_max(t, dist, 5.0, 8.0),
+        "max_dist_10_20": window_max(t, dist, 10.0, 20.0),
+        "dist_end": float(np.max(dist[:, -1])),
+        "dist_end_per_follower": [float(v) for v in dist[:, -1]],
+    }
+
+
+def emit(summary, as_json):
+    """Prints a peer's summary: one JSON line, or one `key: value` line per entry."""
+    if as_json:
+        print(json.dumps(summary))
+    else:
+        for k, v in summary.items():
+            print(f"{k}: {v}")
 
 
 def check_design(model):

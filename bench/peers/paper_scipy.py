@@ -39,7 +39,6 @@ import time
 _T_SCRIPT = time.perf_counter()
 
 import argparse  # noqa: E402
-import json  # noqa: E402
 import os  # noqa: E402
 import pathlib  # noqa: E402
 import sys  # noqa: E402
@@ -51,7 +50,8 @@ from scipy.integrate import solve_ivp  # noqa: E402
 
 sys.path.insert(0, str(pathlib.Path(__file__).resolve().parent))
 from paper_model import (  # noqa: E402
-    Model, check_design, process_age_s, record_grid, segments, window_max, write_metrics_csv,
+    Model, check_design, distance_summary, emit, process_age_s, record_grid, segments,
+    write_metrics_csv,
 )
 
 DEFAULT_SCENARIO = pathlib.Path(__file__).resolve().parent / "../../scenarios/paper.toml"
@@ -141,21 +141,14 @@ def main():
         "rhs_calls": int(model.nrhs),
         "wall_integration_s": t_int,
         "wall_metrics_s": t_met,
-        "max_dist_5_8": window_max(t, dist, 5.0, 8.0),
-        "max_dist_10_20": window_max(t, dist, 10.0, 20.0),
-        "dist_end": float(np.max(dist[:, -1])),
-        "dist_end_per_follower": [float(v) for v in dist[:, -1]],
+        **distance_summary(t, dist),
         "numpy": np.__version__,
         "scipy": scipy.__version__,
         "python": sys.version.split()[0],
         "openblas_num_threads": os.environ.get("OPENBLAS_NUM_THREADS"),
     }
     summary["wall_process_s"] = process_age_s(_T_SCRIPT)
-    if args.json:
-        print(json.dumps(summary))
-    else:
-        for k, v in summary.items():
-            print(f"{k}: {v}")
+    emit(summary, args.json)
 
 
 if __name__ == "__main__":
