@@ -32,7 +32,7 @@
 
 use crate::OdeSystem;
 use crate::linear::LinearSolver;
-use crate::solver::{Solver, StepFail, all_finite, eval};
+use crate::solver::{Solver, StepFail, all_finite, eval, solve_counted};
 use crate::stepper::{StepError, StepOk};
 
 /// Highest order.
@@ -528,11 +528,7 @@ impl<L: LinearSolver> Solver<L> {
             for i in 0..n {
                 bdf.delta[i] = (c * f[i] - bdf.psi[i] - bdf.corr[i]) * scale;
             }
-            let (it0, fail0) = (self.lin.iterations(), self.lin.failed_solves());
-            self.lin.solve_in_place(&mut bdf.delta);
-            self.stats.linear_solves += 1;
-            self.stats.linear_iterations += self.lin.iterations() - it0;
-            self.stats.linear_failures += self.lin.failed_solves() - fail0;
+            solve_counted(&self.lin, &mut self.stats, &mut bdf.delta);
             self.stats.newton_iterations += 1;
             let del = bdf.norm(&bdf.delta);
             if !del.is_finite() {

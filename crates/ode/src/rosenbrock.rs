@@ -15,7 +15,7 @@
 use crate::OdeSystem;
 use crate::jacobian::{fd_jacobian_coloured, fd_jacobian_dense};
 use crate::linear::LinearSolver;
-use crate::solver::{Solver, StepFail, accumulate, all_finite, combine, eval};
+use crate::solver::{Solver, StepFail, accumulate, all_finite, combine, eval, solve_counted};
 
 /// Maximum number of Rosenbrock stages supported.
 pub(crate) const MAX_STAGES: usize = 6;
@@ -324,7 +324,6 @@ impl<L: LinearSolver> Solver<L> {
                 .map_err(|_| StepFail::Singular)?;
             self.lu_shift = shift;
         }
-        let (it0, fail0) = (self.lin.iterations(), self.lin.failed_solves());
         for s in 0..tab.s {
             let (done, rest) = self.stages.split_at_mut(s * n);
             let u = &mut rest[..n];
@@ -349,11 +348,8 @@ impl<L: LinearSolver> Solver<L> {
                     *x += g * d;
                 }
             }
-            self.lin.solve_in_place(u);
-            self.stats.linear_solves += 1;
+            solve_counted(&self.lin, &mut self.stats, u);
         }
-        self.stats.linear_iterations += self.lin.iterations() - it0;
-        self.stats.linear_failures += self.lin.failed_solves() - fail0;
         let s = tab.s;
         combine(&mut self.y_new, &self.y, 1.0, &tab.m[..s], &self.stages, n);
         self.err.fill(0.0);

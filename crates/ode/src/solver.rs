@@ -584,6 +584,17 @@ pub(crate) fn eval<S: OdeSystem + ?Sized>(
     system.rhs(t, y, dy)
 }
 
+/// Solves `(shift·I − J)·x = rhs` in place with the last factorisation of `lin`, counting
+/// the solve and, for an iterative solver, its iterations and missed tolerances in `stats`.
+#[inline]
+pub(crate) fn solve_counted<L: LinearSolver + ?Sized>(lin: &L, stats: &mut Stats, x: &mut [f64]) {
+    let (it0, fail0) = (lin.iterations(), lin.failed_solves());
+    lin.solve_in_place(x);
+    stats.linear_solves += 1;
+    stats.linear_iterations += lin.iterations() - it0;
+    stats.linear_failures += lin.failed_solves() - fail0;
+}
+
 /// `out = base + scale · Σⱼ coef[j] · stages[j·n .. (j+1)·n]`.
 #[inline]
 pub(crate) fn combine(

@@ -2,64 +2,15 @@
 //! tolerance proportionality, dense output, restarts, stop times, dense vs sparse LU, order
 //! selection and the work counters.
 
+mod common;
+
+use common::{Robertson, VanDerPol};
 use paboc_ode::*;
 use std::convert::Infallible;
 use std::ops::ControlFlow;
 
 const BDF: Method = Method::Bdf;
 const RODAS4: Method = Method::Rosenbrock(RosenbrockScheme::Rodas4);
-
-/// Robertson's chemical kinetics (Hairer & Wanner II, §IV.1, problem ROBER).
-struct Robertson;
-impl OdeSystem for Robertson {
-    type Error = Infallible;
-    fn dim(&self) -> usize {
-        3
-    }
-    fn rhs(&mut self, _t: f64, y: &[f64], dy: &mut [f64]) -> Result<(), Infallible> {
-        dy[0] = -0.04 * y[0] + 1e4 * y[1] * y[2];
-        dy[2] = 3e7 * y[1] * y[1];
-        dy[1] = -dy[0] - dy[2];
-        Ok(())
-    }
-    fn is_autonomous(&self) -> bool {
-        true
-    }
-}
-
-/// Van der Pol, y₁' = y₂, y₂' = μ(1 − y₁²)y₂ − y₁, optional analytic Jacobian.
-struct VanDerPol {
-    mu: f64,
-    analytic: bool,
-}
-impl OdeSystem for VanDerPol {
-    type Error = Infallible;
-    fn dim(&self) -> usize {
-        2
-    }
-    fn rhs(&mut self, _t: f64, y: &[f64], dy: &mut [f64]) -> Result<(), Infallible> {
-        dy[0] = y[1];
-        dy[1] = self.mu * (1.0 - y[0] * y[0]) * y[1] - y[0];
-        Ok(())
-    }
-    fn jacobian(
-        &mut self,
-        _t: f64,
-        y: &[f64],
-        jac: &mut Jacobian,
-    ) -> Option<Result<(), Infallible>> {
-        if !self.analytic {
-            return None;
-        }
-        jac.set(0, 1, 1.0);
-        jac.set(1, 0, -2.0 * self.mu * y[0] * y[1] - 1.0);
-        jac.set(1, 1, self.mu * (1.0 - y[0] * y[0]));
-        Some(Ok(()))
-    }
-    fn is_autonomous(&self) -> bool {
-        true
-    }
-}
 
 /// Non-autonomous stiff linear system y' = A(y − g(t)) + g'(t), g(t) = (sin t, cos 2t, e^{−t/2}),
 /// A = P·diag(−1, −10³, −10⁶)·P⁻¹ with P = [[1, 1, 0], [1, −1, 1], [0, 1, 1]]; exact

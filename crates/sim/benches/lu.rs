@@ -19,6 +19,7 @@ use criterion::{Criterion, criterion_group, criterion_main};
 use faer::dyn_stack::{MemBuffer, MemStack};
 use faer::linalg::lu::partial_pivoting::{factor, solve};
 use faer::{Mat, Par};
+use nalgebra::DMatrix;
 use paboc_sim::closed_loop::ClosedLoop;
 use paboc_sim::design::design_all;
 use paboc_sim::integrate::{
@@ -60,6 +61,69 @@ fn iteration_matrix() -> (Jacobian, f64, usize) {
     (jac, 1.0 / (5e-3 * 0.435_866_5), n)
 }
 
+/// faer's dense partial-pivoting LU with its scratch, factoring
+/// shift·I − J copied from a dense J.
+struct FaerLu {
+    a: Mat<f64>,
+    perm: Vec<usize>,
+    perm_inv: Vec<usize>,
+    fbuf: MemBuffer,
+    sbuf: MemBuffer,
+    b: Mat<f64>,
+}
+
+impl FaerLu {
+    fn new(n: usize) -> Self {
+        FaerLu {
+            a: Mat::zeros(n, n),
+            perm: vec![0; n],
+            perm_inv: vec![0; n],
+            fbuf: MemBuffer::new(factor::lu_in_place_scratch::<usize, f64>(
+                n,
+                n,
+                Par::Seq,
+                Default::default(),
+            )),
+            sbuf: MemBuffer::new(solve::solve_in_place_scratch::<usize, f64>(n, 1, Par::Seq)),
+            b: Mat::zeros(n, 1),
+        }
+    }
+
+    fn factor(&mut self, jac: &DMatrix<f64>, shift: f64) {
+        let n = jac.nrows();
+        for j in 0..n {
+            for i in 0..n {
+                let d = if i == j { shift } else { 0.0 };
+                self.a[(i, j)] = d - jac[(i, j)];
+            }
+        }
+        let _ = factor::lu_in_place(
+            self.a.as_mut(),
+            &mut self.perm,
+            &mut self.perm_inv,
+            Par::Seq,
+            MemStack::new(&mut self.fbuf),
+            Default::default(),
+        );
+    }
+
+    /// Solves with the last factorisation; the solution is left in `self.b`.
+    fn solve(&mut self, rhs: &[f64]) {
+        for (i, &v) in rhs.iter().enumerate() {
+            self.b[(i, 0)] = v;
+        }
+        let p = faer::perm::PermRef::new_checked(&self.perm, &self.perm_inv, rhs.len());
+        solve::solve_in_place(
+            self.a.as_ref(),
+            self.a.as_ref(),
+            p,
+            self.b.as_mut(),
+            Par::Seq,
+            MemStack::new(&mut self.sbuf),
+        );
+    }
+}
+
 fn bench_lu(c: &mut Criterion) {
     let (jac, shift, n) = iteration_matrix();
     let dense = jac.to_dense();
@@ -70,49 +134,11 @@ fn bench_lu(c: &mut Criterion) {
     let mut x_ours = rhs.clone();
     ours.solve_in_place(&mut x_ours);
 
-    let mut a = Mat::<f64>::zeros(n, n);
-    let mut perm = vec![0usize; n];
-    let mut perm_inv = vec![0usize; n];
-    let mut fbuf = MemBuffer::new(factor::lu_in_place_scratch::<usize, f64>(
-        n,
-        n,
-        Par::Seq,
-        Default::default(),
-    ));
-    let mut sbuf = MemBuffer::new(solve::solve_in_place_scratch::<usize, f64>(n, 1, Par::Seq));
-    let fill = |a: &mut Mat<f64>| {
-        for j in 0..n {
-            for i in 0..n {
-                let d = if i == j { shift } else { 0.0 };
-                a[(i, j)] = d - dense[(i, j)];
-            }
-        }
-    };
-    fill(&mut a);
-    let mut b = Mat::<f64>::zeros(n, 1);
-    {
-        let (_, p) = factor::lu_in_place(
-            a.as_mut(),
-            &mut perm,
-            &mut perm_inv,
-            Par::Seq,
-            MemStack::new(&mut fbuf),
-            Default::default(),
-        );
-        for (i, &v) in rhs.iter().enumerate() {
-            b[(i, 0)] = v;
-        }
-        solve::solve_in_place(
-            a.as_ref(),
-            a.as_ref(),
-            p,
-            b.as_mut(),
-            Par::Seq,
-            MemStack::new(&mut sbuf),
-        );
-    }
+    let mut theirs = FaerLu::new(n);
+    theirs.factor(&dense, shift);
+    theirs.solve(&rhs);
     let err = (0..n)
-        .map(|i| (b[(i, 0)] - x_ours[i]).abs())
+        .map(|i| (theirs.b[(i, 0)] - x_ours[i]).abs())
         .fold(0.0_f64, f64::max);
     let scale = x_ours.iter().fold(0.0_f64, |m, v| m.max(v.abs()));
     assert!(
@@ -136,42 +162,11 @@ fn bench_lu(c: &mut Criterion) {
         });
     });
     group.bench_function("faer_lu_in_place/factor", |bch| {
-        bch.iter(|| {
-            fill(&mut a);
-            let _ = factor::lu_in_place(
-                a.as_mut(),
-                &mut perm,
-                &mut perm_inv,
-                Par::Seq,
-                MemStack::new(&mut fbuf),
-                Default::default(),
-            );
-        });
+        bch.iter(|| theirs.factor(black_box(&dense), shift));
     });
-    fill(&mut a);
-    let _ = factor::lu_in_place(
-        a.as_mut(),
-        &mut perm,
-        &mut perm_inv,
-        Par::Seq,
-        MemStack::new(&mut fbuf),
-        Default::default(),
-    );
+    theirs.factor(&dense, shift);
     group.bench_function("faer_lu_in_place/solve", |bch| {
-        let p = faer::perm::PermRef::new_checked(&perm, &perm_inv, n);
-        bch.iter(|| {
-            for (i, &v) in rhs.iter().enumerate() {
-                b[(i, 0)] = v;
-            }
-            solve::solve_in_place(
-                a.as_ref(),
-                a.as_ref(),
-                p,
-                b.as_mut(),
-                Par::Seq,
-                MemStack::new(&mut sbuf),
-            );
-        });
+        bch.iter(|| theirs.solve(black_box(&rhs)));
     });
     group.finish();
 }

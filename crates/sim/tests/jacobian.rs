@@ -66,7 +66,6 @@ fn check(scenario: &Scenario, label: &str) {
                 !sparse.outside_pattern(),
                 "{label} {protocol:?}: an analytic entry lies outside the pattern"
             );
-            let mut worst = (0.0_f64, 0, 0);
             for c in 0..dim {
                 central_column(&mut model, t, &y, c, &mut col);
                 for r in 0..dim {
@@ -75,9 +74,7 @@ fn check(scenario: &Scenario, label: &str) {
                     // entries bound both error terms of the difference.
                     let scale = 1.0 + f[r].abs() + col[r].abs();
                     let err = (a - col[r]).abs() / scale;
-                    if err > worst.0 {
-                        worst = (err, r, c);
-                    }
+                    // `<=` is false for NaN, so a non-finite entry fails too.
                     assert!(
                         err <= 1e-6,
                         "{label} {protocol:?} t = {t}: ∂f{r}/∂y{c} analytic {a:e} vs central {:e}",
@@ -86,7 +83,6 @@ fn check(scenario: &Scenario, label: &str) {
                     assert_eq!(a, sparse.get(r, c), "dense and sparse storage differ");
                 }
             }
-            assert!(worst.0.is_finite());
         }
     }
 }
