@@ -65,15 +65,32 @@ pub(crate) fn print_report(s: &Scenario, r: &AssumptionReport) {
             item.detail
         );
     }
-    if r.m_matrix.is_some() {
+    // Per leader: (label, Φ̄_r nonsingular, followers not reachable from r, 0-based).
+    let per_leader: Vec<(usize, bool, &[usize])> = match (&r.m_matrix, &r.m_matrix_certificate) {
+        (Some(m), _) => m
+            .leaders
+            .iter()
+            .map(|l| (l.label, l.abs_nonsingular(), &l.unreachable_from_leader[..]))
+            .collect(),
+        (None, Some(c)) => c
+            .leaders
+            .iter()
+            .map(|l| {
+                let certified = l.certificate.as_ref().is_some_and(|x| x.certifies());
+                (l.label, certified, &l.unreachable_from_leader[..])
+            })
+            .collect(),
+        (None, None) => Vec::new(),
+    };
+    if !per_leader.is_empty() {
         outln!("  Lemma 2, per leader (Φ̄_r = L̄/M + Ḡ_r):");
     }
-    for l in r.m_matrix.iter().flat_map(|m| &m.leaders) {
-        let unreachable: Vec<usize> = l.unreachable_from_leader.iter().map(|i| i + 1).collect();
+    for (label, nonsingular, unreachable) in per_leader {
+        let unreachable: Vec<usize> = unreachable.iter().map(|i| i + 1).collect();
         outln!(
             "    leader {}: Φ̄ {} {}",
-            l.label,
-            if l.abs_nonsingular() {
+            label,
+            if nonsingular {
                 "nonsingular"
             } else {
                 "singular"
@@ -81,10 +98,7 @@ pub(crate) fn print_report(s: &Scenario, r: &AssumptionReport) {
             if unreachable.is_empty() {
                 String::new()
             } else {
-                format!(
-                    "(followers {unreachable:?} not reachable from leader {} alone)",
-                    l.label
-                )
+                format!("(followers {unreachable:?} not reachable from leader {label} alone)")
             }
         );
     }

@@ -18,9 +18,9 @@
 //! With n = N, ε = `f64::EPSILON`, ‖X‖ = ‖X‖_∞ and c = [`TOL_FACTOR`] = 100:
 //! * Z-pattern: exact (entries are assembled without rounding of sign);
 //! * eigenvalues positive: min Re λ > c·n·ε·‖X‖ (faer's dense eigensolver);
-//! * nonsingular: σ_min / σ_max > c·n·ε (singular value decomposition);
+//! * nonsingular: σ_min / σ_max > c·n·ε (faer's singular value decomposition);
 //! * inverse non-negative: min (X⁻¹)_ij ≥ −c·n·ε·‖X‖·‖X⁻¹‖² (first-order
-//!   error bound of an LU-computed inverse);
+//!   error bound of an LU-computed inverse; faer's partially pivoted LU);
 //! * spectra agree (a diagnostic, not part of [`MMatrixReport::holds`]):
 //!   greedy matching distance ≤ √(n·ε)·max(‖X‖, 1). A Jordan block of size k
 //!   moves computed eigenvalues by O(ε^{1/k}) (the paper's ΣΦʳ has a double
@@ -127,25 +127,21 @@ impl MatrixCheck {
         }
         let z_pattern = max_off.is_none_or(|e| e.value <= 0.0);
 
-        let eigenvalues = eigenvalues(x);
+        // One faer copy serves the three dense factorisations below (blocked
+        // and several times faster than nalgebra's at N in the thousands).
+        let xf = faer::Mat::<f64>::from_fn(n, n, |i, j| x[(i, j)]);
+        let eigenvalues = eigenvalues(&xf);
         let min_real_eigenvalue = eigenvalues
             .as_ref()
             .map(|ev| ev.iter().map(|l| l.0).fold(f64::INFINITY, f64::min));
         let eigenvalue_tolerance = TOL_FACTOR * nf * eps * norm_inf;
 
-        let singular_value_ratio =
-            x.clone()
-                .try_svd(false, false, eps, 1000 * n.max(1))
-                .map(|svd| {
-                    let s = &svd.singular_values;
-                    let max = s.max();
-                    if max > 0.0 { s.min() / max } else { 0.0 }
-                });
+        let singular_value_ratio = singular_value_ratio(&xf);
         let singular_tolerance = TOL_FACTOR * nf * eps;
         let nonsingular = singular_value_ratio.is_some_and(|r| r > singular_tolerance);
 
         let (min_inverse_entry, inverse_tolerance) =
-            match nonsingular.then(|| x.clone().lu().try_inverse()).flatten() {
+            match nonsingular.then(|| inverse(&xf)).flatten() {
                 Some(inv) => {
                     let (k, v) = inv
                         .iter()
@@ -471,14 +467,34 @@ pub(crate) fn norm_inf(x: &DMatrix<f64>) -> f64 {
 /// reduction and multishift QR with aggressive early deflation); `None` if it
 /// reports non-convergence. (nalgebra's Schur iteration was tried first and
 /// failed to converge on some random 40 × 40 ΣΦ̄, see docs/lemmas.md.)
-fn eigenvalues(x: &DMatrix<f64>) -> Option<Vec<(f64, f64)>> {
-    let n = x.nrows();
-    if n == 0 {
+fn eigenvalues(x: &faer::Mat<f64>) -> Option<Vec<(f64, f64)>> {
+    if x.nrows() == 0 {
         return Some(Vec::new());
     }
-    let f = faer::Mat::<f64>::from_fn(n, n, |i, j| x[(i, j)]);
-    let ev = f.eigenvalues().ok()?;
+    let ev = x.eigenvalues().ok()?;
     Some(ev.iter().map(|c| (c.re, c.im)).collect())
+}
+
+/// σ_min / σ_max by faer's singular value decomposition (values only; 0 for
+/// the zero matrix, 1 for the empty one); `None` if it reports non-convergence.
+fn singular_value_ratio(x: &faer::Mat<f64>) -> Option<f64> {
+    if x.nrows() == 0 {
+        return Some(1.0);
+    }
+    // Sorted in non-increasing order.
+    let s = x.singular_values().ok()?;
+    let (max, min) = (s[0], s[s.len() - 1]);
+    Some(if max > 0.0 { min / max } else { 0.0 })
+}
+
+/// X⁻¹ from faer's partially pivoted LU, `None` unless every entry is finite
+/// (called only once the singular values say X is nonsingular).
+fn inverse(x: &faer::Mat<f64>) -> Option<DMatrix<f64>> {
+    use faer::linalg::solvers::DenseSolveCore;
+    let inv = x.partial_piv_lu().inverse();
+    let n = x.nrows();
+    let out = DMatrix::from_fn(n, n, |i, j| inv[(i, j)]);
+    out.iter().all(|v| v.is_finite()).then_some(out)
 }
 
 /// Greedy bottleneck matching distance between two multisets of complex

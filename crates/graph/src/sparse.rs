@@ -152,11 +152,15 @@ impl MMatrixCertificate {
     pub fn failures(&self) -> Vec<String> {
         let mut out = Vec::new();
         if !self.z_pattern {
-            out.push(format!(
-                "ΣΦ̄ is not a Z-matrix: off-diagonal entry {:?}",
-                self.max_off_diagonal
-                    .map(|e| (e.row + 1, e.col + 1, e.value))
-            ));
+            out.push(match self.max_off_diagonal {
+                Some(e) => format!(
+                    "ΣΦ̄ is not a Z-matrix: off-diagonal entry ({}, {}) = {:e} > 0",
+                    e.row + 1,
+                    e.col + 1,
+                    e.value
+                ),
+                None => "ΣΦ̄ is not a Z-matrix".to_owned(),
+            });
         }
         if !self.sum.certifies() {
             out.push(match (self.sum.min_x, self.sum.residual) {

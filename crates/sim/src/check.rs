@@ -12,7 +12,7 @@
 //! (Aᵢ, Cᵢ)) and Assumption 5 (the rank condition of the regulator equations
 //! at every eigenvalue of S), each per follower with the witness; then the
 //! design itself (regulator equations, Riccati equation, gains, Pᵢ ≻ 0 as the
-//! compensator needs) and, up to [`DENSE_CHECK_MAX`] followers, the closed
+//! compensator needs) and, up to [`NUMERIC_CHECK_MAX`] followers, the closed
 //! loop of both protocols, so that whatever `run` would reject before
 //! integrating is rejected here first, with the file location of the matrix.
 //! Near violations (a transmission zero close to an eigenvalue of S) are
@@ -21,7 +21,9 @@
 use std::collections::HashMap;
 
 use nalgebra::DMatrix;
-use paboc_graph::{ContainmentWeights, MMatrixReport, Reachability, StructuralBalance};
+use paboc_graph::{
+    ContainmentWeights, MMatrixCertificate, MMatrixReport, Reachability, StructuralBalance,
+};
 use paboc_regulator::{
     FollowerDesign, RegulatorError, check_detectable, check_rank_condition, check_stabilizable,
     design_follower,
@@ -67,8 +69,12 @@ pub struct AssumptionReport {
     pub imbalance_witness: Option<Vec<(usize, usize, f64)>>,
     /// Assumption 1: followers with no path from a leader (1-based).
     pub unreachable: Vec<usize>,
-    /// The corrected Lemma 2's checks.
+    /// The corrected Lemma 2's dense checks (spectra, SVD, inverse), for
+    /// N ≤ [`SPECTRAL_CHECK_MAX`].
     pub m_matrix: Option<MMatrixReport>,
+    /// The corrected Lemma 2's sparse-LU certificate, for
+    /// [`SPECTRAL_CHECK_MAX`] < N ≤ [`NUMERIC_CHECK_MAX`].
+    pub m_matrix_certificate: Option<MMatrixCertificate>,
     /// Lemma 4: W (N × M), rows as arrays, when ΣΦʳ is nonsingular.
     pub containment_weights: Option<Vec<Vec<f64>>>,
     /// Lemma 4: per follower, coefficients (a_r of y_r, b_r of −y_r).
@@ -90,14 +96,33 @@ impl AssumptionReport {
     }
 }
 
-/// Followers up to which `paboc check` runs the dense analyses of Lemmas 2
-/// and 4 (eigenvalues, inverses: O(N²) memory, O(N³) time). Above it both
-/// are decided from Assumption 1 by theorem (see [`graph_report`]).
-pub const DENSE_CHECK_MAX: usize = 2000;
+/// Followers up to which `paboc check` runs the dense analyses of Lemma 2
+/// (eigenvalues, singular values and inverse of each Φ̄_r, Φʳ and their sums:
+/// O(N²) memory, O(M·N³) time; in a release build 1.6 s at N = 400, 15 s at N = 1000). Above
+/// it, up to [`NUMERIC_CHECK_MAX`], Lemma 2 is certified by sparse LU
+/// ([`paboc_graph::SignedDigraph::m_matrix_certificate`]).
+pub const SPECTRAL_CHECK_MAX: usize = 200;
 
-/// Builds the graph part of the report. For more than [`DENSE_CHECK_MAX`]
-/// followers, Lemmas 2 and 4 (corrected) are decided by theorem from the
-/// reachability check, without dense matrices (their report fields are `None`).
+/// Followers up to which `paboc check` decides Lemmas 2 and 4 numerically
+/// (W computed) and builds the closed loop of both protocols. Above it both
+/// lemmas are decided from Assumption 1 by theorem (see [`graph_report`]).
+pub const NUMERIC_CHECK_MAX: usize = 2000;
+
+/// "holds" / "fails (see Assumption 1)": a verdict decided by theorem from
+/// the reachability check.
+fn by_reach(reach: &Reachability) -> &'static str {
+    if reach.holds() {
+        "holds"
+    } else {
+        "fails (see Assumption 1)"
+    }
+}
+
+/// Builds the graph part of the report. Lemma 2 (corrected) is checked densely
+/// up to [`SPECTRAL_CHECK_MAX`] followers and by sparse-LU certificate up to
+/// [`NUMERIC_CHECK_MAX`]; Lemma 4's W is computed up to [`NUMERIC_CHECK_MAX`].
+/// Above it both are decided by theorem from the reachability check (their
+/// report fields are `None`).
 #[must_use]
 pub fn graph_report(scenario: &Scenario) -> AssumptionReport {
     let g = &scenario.graph;
@@ -145,11 +170,14 @@ pub fn graph_report(scenario: &Scenario) -> AssumptionReport {
             )
         },
     });
-    let (m_matrix, weights_result) = if g.n_followers() <= DENSE_CHECK_MAX {
-        let m_matrix = g.m_matrix_report();
-        let fails = m_matrix.failures();
+    let n = g.n_followers();
+    let lemma2 = "Lemma 2, corrected (ΣΦ̄ = L̄ + ΣḠ_r nonsingular M-matrix, (ΣΦ̄)⁻¹ ≥ 0)";
+    let (mut m_matrix, mut m_matrix_certificate) = (None, None);
+    if n <= SPECTRAL_CHECK_MAX {
+        let rep = g.m_matrix_report();
+        let fails = rep.failures();
         items.push(CheckItem {
-            name: "Lemma 2, corrected (ΣΦ̄ = L̄ + ΣḠ_r nonsingular M-matrix, (ΣΦ̄)⁻¹ ≥ 0)".into(),
+            name: lemma2.into(),
             agent: None,
             holds: fails.is_empty(),
             detail: if fails.is_empty() {
@@ -158,6 +186,44 @@ pub fn graph_report(scenario: &Scenario) -> AssumptionReport {
                 fails.join("; ")
             },
         });
+        m_matrix = Some(rep);
+    } else if n <= NUMERIC_CHECK_MAX {
+        let cert = g.m_matrix_certificate();
+        let fails = cert.failures();
+        items.push(CheckItem {
+            name: lemma2.into(),
+            agent: None,
+            holds: fails.is_empty(),
+            detail: if fails.is_empty() {
+                format!(
+                    "holds, certified by sparse LU for N > {SPECTRAL_CHECK_MAX}: x = (ΣΦ̄)⁻¹·1 has \
+                     min xᵢ = {} > 0 and ‖ΣΦ̄x − 1‖_∞ = {} ≤ 1/2 (no dense spectra)",
+                    sci(cert.sum.min_x.unwrap_or(f64::NAN)),
+                    sci(cert.sum.residual.unwrap_or(f64::NAN))
+                )
+            } else {
+                fails.join("; ")
+            },
+        });
+        m_matrix_certificate = Some(cert);
+    } else {
+        // The numerical analyses are skipped: decided by theorem from the
+        // combinatorial check above instead.
+        items.push(CheckItem {
+            name: lemma2.into(),
+            agent: None,
+            holds: reach.holds(),
+            detail: format!(
+                "{}, decided combinatorially for N > {NUMERIC_CHECK_MAX}: ΣΦ̄ is a Z-matrix \
+                 with non-negative row sums (Σ_r |g_ir|), a nonsingular M-matrix iff every \
+                 follower is reachable from a pinned follower, i.e. Assumption 1 (weakly \
+                 chained diagonal dominance); the per-leader analysis is skipped",
+                by_reach(&reach)
+            ),
+        });
+    }
+    let weights_result = if n <= NUMERIC_CHECK_MAX {
+        // Dense LU up to paboc_graph::SPARSE_LEMMA_MIN followers, sparse LU above.
         let weights_result = g.containment_weights();
         match &weights_result {
             Ok(cw) => items.push(CheckItem {
@@ -176,36 +242,19 @@ pub fn graph_report(scenario: &Scenario) -> AssumptionReport {
                 detail: format!("no containment equilibrium: {e}"),
             }),
         }
-        (Some(m_matrix), weights_result.ok())
+        weights_result.ok()
     } else {
-        // The dense analyses are O(N²) memory and O(N³) time: decided by
-        // theorem from the combinatorial check above instead.
-        let why = if reach.holds() {
-            "holds"
-        } else {
-            "fails (see Assumption 1)"
-        };
-        items.push(CheckItem {
-            name: "Lemma 2, corrected (ΣΦ̄ = L̄ + ΣḠ_r nonsingular M-matrix, (ΣΦ̄)⁻¹ ≥ 0)".into(),
-            agent: None,
-            holds: reach.holds(),
-            detail: format!(
-                "{why}, decided combinatorially for N > {DENSE_CHECK_MAX}: ΣΦ̄ is a Z-matrix \
-                 with non-negative row sums (Σ_r |g_ir|), a nonsingular M-matrix iff every \
-                 follower is reachable from a pinned follower, i.e. Assumption 1 (weakly \
-                 chained diagonal dominance); the per-leader dense analysis is skipped"
-            ),
-        });
         items.push(CheckItem {
             name: "Lemma 4, corrected (Σ_r |W_ir| ≤ 1: y* in the hull of ±y_r)".into(),
             agent: None,
             holds: reach.holds(),
             detail: format!(
-                "{why}, by theorem for N > {DENSE_CHECK_MAX}: |(ΣΦʳ)⁻¹| ≤ (ΣΦ̄)⁻¹ (Ostrowski) \
-                 once ΣΦ̄ is a nonsingular M-matrix; W itself is not computed (dense)"
+                "{}, by theorem for N > {NUMERIC_CHECK_MAX}: |(ΣΦʳ)⁻¹| ≤ (ΣΦ̄)⁻¹ (Ostrowski) \
+                 once ΣΦ̄ is a nonsingular M-matrix; W itself is not computed",
+                by_reach(&reach)
             ),
         });
-        (None, None)
+        None
     };
     // The margin argument uses the signature similarity A ~ Ā: only on a
     // balanced graph.
@@ -225,6 +274,7 @@ pub fn graph_report(scenario: &Scenario) -> AssumptionReport {
         imbalance_witness,
         unreachable: reach.unreachable_labels(),
         m_matrix,
+        m_matrix_certificate,
         containment_weights: weights.as_ref().map(|cw| rows(cw.w())),
         hull_coefficients: weights.as_ref().map(|cw| {
             cw.coefficients()
@@ -413,7 +463,7 @@ pub fn sci(x: f64) -> String {
 
 /// Builds the whole report: the graph part, Assumption 2, then per follower
 /// Assumptions 4 and 5 and the design (each distinct plant checked once), and,
-/// when every design succeeded and N ≤ [`DENSE_CHECK_MAX`], the closed loop
+/// when every design succeeded and N ≤ [`NUMERIC_CHECK_MAX`], the closed loop
 /// of both protocols as `run` builds it.
 #[must_use]
 pub fn assumption_report(scenario: &Scenario) -> AssumptionReport {
@@ -443,7 +493,7 @@ pub fn assumption_report(scenario: &Scenario) -> AssumptionReport {
         }
         match (
             &pc.design,
-            all_designed && scenario.n_followers() <= DENSE_CHECK_MAX,
+            all_designed && scenario.n_followers() <= NUMERIC_CHECK_MAX,
         ) {
             (Some(d), true) => designs.push(d.clone()),
             _ => all_designed = false,
@@ -454,7 +504,7 @@ pub fn assumption_report(scenario: &Scenario) -> AssumptionReport {
     {
         report.warnings.push(w);
     }
-    if all_designed && scenario.n_followers() <= DENSE_CHECK_MAX {
+    if all_designed && scenario.n_followers() <= NUMERIC_CHECK_MAX {
         for protocol in [Protocol::Standard, Protocol::Proposed] {
             let r = scenario.closed_loop_with_designs(&designs, protocol);
             let which = match protocol {

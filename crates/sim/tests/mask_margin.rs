@@ -93,17 +93,21 @@ fn mask_inside_the_margin_runs() {
     assert_eq!(r.summary.status, RunStatus::Completed);
 }
 
-/// Above `DENSE_CHECK_MAX` followers the check decides Lemmas 2 and 4
+/// Above `NUMERIC_CHECK_MAX` followers the check decides Lemmas 2 and 4
 /// (corrected) from Assumption 1 without dense matrices (a 10⁵-follower
-/// check used to abort allocating an 80 GB matrix); the result agrees with
-/// the dense analysis on the same kind of graph below the limit.
+/// check used to abort allocating an 80 GB matrix); between
+/// `SPECTRAL_CHECK_MAX` and `NUMERIC_CHECK_MAX` Lemma 2 is certified by sparse
+/// LU and W computed; the verdicts agree with the dense analysis on the same
+/// kind of graph below the limits.
 #[test]
 fn large_scenarios_are_checked_without_dense_matrices() {
-    use paboc_sim::check::{DENSE_CHECK_MAX, assumption_report};
+    use paboc_sim::check::{NUMERIC_CHECK_MAX, SPECTRAL_CHECK_MAX, assumption_report};
     use paboc_sim::generate::generated_scenario;
-    let big = generated_scenario(DENSE_CHECK_MAX + 500, 4, "big.toml").unwrap();
+    let big = generated_scenario(NUMERIC_CHECK_MAX + 500, 4, "big.toml").unwrap();
     let r = assumption_report(&big);
-    assert!(r.m_matrix.is_none() && r.containment_weights.is_none());
+    assert!(
+        r.m_matrix.is_none() && r.m_matrix_certificate.is_none() && r.containment_weights.is_none()
+    );
     let lemma = |r: &paboc_sim::check::AssumptionReport, tag: &str| {
         r.items
             .iter()
@@ -121,8 +125,18 @@ fn large_scenarios_are_checked_without_dense_matrices() {
         "{:?}",
         r.items.iter().filter(|i| !i.holds).collect::<Vec<_>>()
     );
-    let small = generated_scenario(300, 4, "small.toml").unwrap();
+    let mid = generated_scenario(SPECTRAL_CHECK_MAX + 200, 4, "mid.toml").unwrap();
+    let c = assumption_report(&mid);
+    assert!(c.m_matrix.is_none() && c.containment_weights.is_some());
+    let cert = c.m_matrix_certificate.as_ref().unwrap();
+    assert!(cert.holds() && cert.sum.certifies(), "{cert:?}");
+    assert!(
+        lemma(&c, "Lemma 2") && lemma(&c, "Lemma 4"),
+        "{:?}",
+        c.items
+    );
+    let small = generated_scenario(SPECTRAL_CHECK_MAX - 50, 4, "small.toml").unwrap();
     let d = assumption_report(&small);
-    assert!(d.m_matrix.is_some());
+    assert!(d.m_matrix.is_some() && d.m_matrix_certificate.is_none());
     assert!(lemma(&d, "Lemma 2") && lemma(&d, "Lemma 4"));
 }
