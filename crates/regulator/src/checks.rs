@@ -128,7 +128,14 @@ pub(crate) fn eigenvalues_desc(m: &DMatrix<f64>) -> Vec<Complex<f64>> {
     if m.nrows() == 0 {
         return Vec::new();
     }
-    let mut ev: Vec<Complex<f64>> = m.complex_eigenvalues().iter().cloned().collect();
+    // faer's multishift QR (blocked, with aggressive early deflation); nalgebra's
+    // unblocked Schur iteration as the fallback if it reports non-convergence.
+    let n = m.nrows();
+    let faer_ev = faer::Mat::<f64>::from_fn(n, n, |i, j| m[(i, j)]).eigenvalues();
+    let mut ev: Vec<Complex<f64>> = match faer_ev {
+        Ok(ev) => ev.iter().map(|z| Complex::new(z.re, z.im)).collect(),
+        Err(_) => m.complex_eigenvalues().iter().copied().collect(),
+    };
     ev.sort_by(|x, y| y.re.total_cmp(&x.re).then(y.im.total_cmp(&x.im)));
     ev
 }
@@ -254,8 +261,9 @@ struct Mode {
 
 /// Controllability measure of a simple eigenvalue λ of A: w the left
 /// singular vector of A − λI of the smallest singular value (the left
-/// eigenvector), measure max_j |wᴴb_j| / Σ_k |w_k||b_kj| (0 when every product
-/// w_k b_kj vanishes). Exactly invariant under diagonal state similarities.
+/// eigenvector), measure [`measure_of`]`(w, B)`. Exactly invariant under
+/// diagonal state similarities. O(n³) per eigenvalue (a complex SVD with U):
+/// the fallback of [`LeftEigenvectors`].
 fn mode_measure(a: &DMatrix<f64>, b: &DMatrix<f64>, lambda: Complex<f64>) -> f64 {
     let n = a.nrows();
     let mut m = to_complex(a);
@@ -275,20 +283,73 @@ fn mode_measure(a: &DMatrix<f64>, b: &DMatrix<f64>, lambda: Complex<f64>) -> f64
             |acc, (i, &s)| if s < acc.1 { (i, s) } else { acc },
         )
         .0;
-    let w = u.column(k);
+    let w: Vec<Complex<f64>> = u.column(k).iter().copied().collect();
+    measure_of(&w, b)
+}
+
+/// max_j |wᴴb_j| / Σ_k |w_k||b_kj| (0 when every product w_k b_kj vanishes):
+/// invariant under scaling and phase of w and under scaling of each column of B.
+fn measure_of(w: &[Complex<f64>], b: &DMatrix<f64>) -> f64 {
     let mut best = 0.0_f64;
     for j in 0..b.ncols() {
         let mut dot = Complex::new(0.0, 0.0);
         let mut den = 0.0;
-        for i in 0..n {
-            dot += w[i].conj() * b[(i, j)];
-            den += w[i].norm() * b[(i, j)].abs();
+        for (i, wi) in w.iter().enumerate() {
+            dot += wi.conj() * b[(i, j)];
+            den += wi.norm() * b[(i, j)].abs();
         }
         if den > 0.0 {
             best = best.max(dot.norm() / den);
         }
     }
     best
+}
+
+/// All left eigenvectors of A at once, from one eigendecomposition of Aᵀ
+/// (faer): Aᵀv = μv transposes to vᵀA = μvᵀ, so w = v̄ is the left eigenvector
+/// (wᴴA = μwᴴ) of the eigenvalue μ. One O(n³) decomposition instead of a
+/// complex SVD per not-stable eigenvalue (n = 200: about 100 SVDs of 200 × 200).
+struct LeftEigenvectors {
+    values: Vec<Complex<f64>>,
+    vectors: faer::Mat<faer::c64>,
+}
+
+impl LeftEigenvectors {
+    fn of(a: &DMatrix<f64>) -> Option<Self> {
+        let n = a.nrows();
+        let at = faer::Mat::<f64>::from_fn(n, n, |i, j| a[(j, i)]);
+        let e = at.eigen().ok()?;
+        let s = e.S();
+        let values = (0..n)
+            .map(|k| {
+                let z = s[k];
+                Complex::new(z.re, z.im)
+            })
+            .collect();
+        Some(Self {
+            values,
+            vectors: e.U().to_owned(),
+        })
+    }
+
+    /// The left eigenvector of the eigenvalue nearest λ, if within `radius`.
+    fn near(&self, lambda: Complex<f64>, radius: f64) -> Option<Vec<Complex<f64>>> {
+        let (k, d) = self
+            .values
+            .iter()
+            .enumerate()
+            .map(|(k, m)| (k, (m - lambda).norm()))
+            .min_by(|x, y| x.1.total_cmp(&y.1))?;
+        (d <= radius).then(|| {
+            (0..self.vectors.nrows())
+                .map(|i| {
+                    let z = self.vectors[(i, k)];
+                    // w = v̄.
+                    Complex::new(z.re, -z.im)
+                })
+                .collect()
+        })
+    }
 }
 
 /// σ_min / σ_max of a complex matrix (0 for a zero matrix).
@@ -321,6 +382,7 @@ fn unstabilizable_mode(a: &DMatrix<f64>, b: &DMatrix<f64>) -> Option<Mode> {
     let radius = CLUSTER_RTOL * anorm;
     let bhat = columns_to(&bb, if anorm > 0.0 { anorm } else { 1.0 });
     let mut block_ev: Option<Vec<Complex<f64>>> = None;
+    let mut left: Option<Option<LeftEigenvectors>> = None;
     for (i, l) in ev.iter().enumerate() {
         if l.re < -(STABILITY_RTOL * l.norm()) - eps_abs {
             continue;
@@ -330,7 +392,14 @@ fn unstabilizable_mode(a: &DMatrix<f64>, b: &DMatrix<f64>) -> Option<Mode> {
             .enumerate()
             .any(|(j, m)| j != i && (m - l).norm() <= radius);
         if !clustered {
-            let measure = mode_measure(&ab, &bb, *l);
+            // A simple eigenvalue: its left eigenvector from the one
+            // decomposition (it lies within rounding of the eigenvalue of
+            // the same matrix), else by SVD.
+            let left = left.get_or_insert_with(|| LeftEigenvectors::of(&ab));
+            let measure = match left.as_ref().and_then(|e| e.near(*l, 0.5 * radius)) {
+                Some(w) => measure_of(&w, &bb),
+                None => mode_measure(&ab, &bb, *l),
+            };
             if measure <= MODE_RTOL {
                 return Some(Mode {
                     lambda: *l,
