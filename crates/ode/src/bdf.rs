@@ -16,7 +16,9 @@
 //! every 20 steps, or after a Newton failure; `J` is re-evaluated (at the predictor) only when
 //! Newton fails with a stale one, or after 50 accepted steps (option `jacobian_max_age`).
 //! Newton stops when `‖Δ‖·min(1, rate)·|eₖ| ≤ 0.03` (CVODE's test with a tighter coefficient,
-//! the rate kept across steps), diverges when `‖Δ‖` doubles, and gives up after 4 iterations. After `k + 1` steps at
+//! the rate kept across steps), diverges when `‖Δ‖` doubles, and gives up after 4 iterations;
+//! an iterative linear solver (GMRES) may stop each solve once the weighted residual of
+//! `(I − c̄J)Δ = b` is below 0.05 of that tolerance (CVODE's `epslin`). After `k + 1` steps at
 //! constant `h` the order `k−1, k, k+1` with the largest step factor
 //! `0.8·(‖eₖ'∇ᵏ'⁺¹y‖)^(−1/(k'+1))` (at most 10) is chosen; increases below 20 % are not taken
 //! (keeps the LU). A rejected step is retried with `max(0.2, 0.8·‖err‖^(−1/(k+1)))·h`, the
@@ -45,6 +47,11 @@ const NEWTON_MAXITER: u32 = 4;
 const NEWTON_COEF: f64 = 0.03;
 /// CVODE's `crdown`: the convergence rate estimate decays at most by this factor per iteration.
 const RATE_DOWN: f64 = 0.3;
+/// An iterative linear solver may stop once the residual of `(I − c̄J)Δ = b`, in the weighted
+/// RMS norm of the error test, is below this fraction of the Newton tolerance (CVODE's
+/// `epslin`, 0.05): an inexact Newton step whose error the convergence test absorbs. The
+/// direct LUs solve exactly whatever it is.
+const LINEAR_COEF: f64 = 0.05;
 /// Divergence: an increment larger than this times the previous one.
 const RATE_DIV: f64 = 2.0;
 /// LU kept while `|c/c̄ − 1| ≤ DC_MAX` (CVODE's `dgmax`).
@@ -511,6 +518,9 @@ impl<L: LinearSolver> Solver<L> {
             2.0 / (1.0 + ratio) / bdf.c_lu
         };
         let tol = NEWTON_COEF / error_const(bdf.order).abs();
+        // The system solved is (I/c̄ − J)Δ = b: its residual is that of (I − c̄J)Δ = c̄b
+        // divided by c̄.
+        let lin_tol = LINEAR_COEF * tol / bdf.c_lu;
         bdf.corr.fill(0.0);
         self.y_new.copy_from_slice(&bdf.ypred);
         let mut del_prev = 0.0;
@@ -529,7 +539,8 @@ impl<L: LinearSolver> Solver<L> {
                 bdf.delta[i] = (c * f[i] - bdf.psi[i] - bdf.corr[i]) * scale;
             }
             let (it0, fail0) = (self.lin.iterations(), self.lin.failed_solves());
-            self.lin.solve_in_place(&mut bdf.delta);
+            self.lin
+                .solve_in_place_to(&mut bdf.delta, &bdf.wt, lin_tol);
             self.stats.linear_solves += 1;
             self.stats.linear_iterations += self.lin.iterations() - it0;
             self.stats.linear_failures += self.lin.failed_solves() - fail0;

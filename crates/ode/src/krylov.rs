@@ -31,15 +31,16 @@ use crate::linear::{LinearSolver, SingularMatrix};
 /// Work vectors of one GMRES solve (allocated on the first solve, reused after).
 #[derive(Debug, Default, Clone)]
 struct Work {
-    /// Krylov basis, `(m + 1)·n`.
+    /// Krylov basis, up to `m·n` (grown on use).
     v: Vec<f64>,
+    /// Preconditioned basis vectors `P⁻¹D⁻¹v_j`, up to `m·n` (grown on use).
+    zs: Vec<f64>,
     /// Hessenberg matrix, column-major `(m + 1) × m`.
     h: Vec<f64>,
     cs: Vec<f64>,
     sn: Vec<f64>,
     g: Vec<f64>,
     y: Vec<f64>,
-    z: Vec<f64>,
     w: Vec<f64>,
     x: Vec<f64>,
 }
@@ -50,7 +51,9 @@ pub struct IluGmres {
     n: usize,
     /// CSR structure of `shift·I − J` (columns sorted in each row).
     row_ptr: Vec<usize>,
-    col_idx: Vec<usize>,
+    /// Column of each entry (32-bit: a quarter less memory traffic in the sweeps, which are
+    /// bound by it; [`LinearSolver::factor`] refuses larger systems as singular).
+    col_idx: Vec<u32>,
     /// Position of each row's diagonal entry.
     diag: Vec<usize>,
     /// Values of `shift·I − J`.
@@ -168,6 +171,7 @@ impl IluGmres {
         let nnz = self.row_ptr[n];
         self.col_idx.clear();
         self.col_idx.resize(nnz, 0);
+        let col = |c: usize| u32::try_from(c).expect("checked by factor: n ≤ u32::MAX");
         self.from_jac.clear();
         self.from_jac.resize(row_idx.len(), 0);
         // Columns in increasing order: each row's list comes out sorted.
@@ -178,11 +182,11 @@ impl IluGmres {
             if rows.binary_search(&c).is_err() {
                 // The missing diagonal: row c receives its entries in column order, and
                 // this is column c.
-                self.col_idx[fill[c]] = c;
+                self.col_idx[fill[c]] = col(c);
                 fill[c] += 1;
             }
             for (k, &r) in rows.iter().enumerate() {
-                self.col_idx[fill[r]] = c;
+                self.col_idx[fill[r]] = col(c);
                 self.from_jac[lo + k] = fill[r];
                 fill[r] += 1;
             }
@@ -191,7 +195,7 @@ impl IluGmres {
         self.diag.resize(n, 0);
         for (i, d) in self.diag.iter_mut().enumerate() {
             let cols = &self.col_idx[self.row_ptr[i]..self.row_ptr[i + 1]];
-            *d = self.row_ptr[i] + cols.binary_search(&i).unwrap_or(0);
+            *d = self.row_ptr[i] + cols.binary_search(&col(i)).unwrap_or(0);
         }
         self.m_vals.clear();
         self.m_vals.resize(nnz, 0.0);
@@ -212,10 +216,10 @@ impl IluGmres {
         for i in 0..n {
             let (lo, hi) = (self.row_ptr[i], self.row_ptr[i + 1]);
             for p in lo..hi {
-                self.marker[self.col_idx[p]] = p;
+                self.marker[self.col_idx[p] as usize] = p;
             }
             for p in lo..self.diag[i] {
-                let k = self.col_idx[p];
+                let k = self.col_idx[p] as usize;
                 let piv = self.ilu[self.diag[k]];
                 let lik = self.ilu[p] / piv;
                 self.ilu[p] = lik;
@@ -223,7 +227,7 @@ impl IluGmres {
                     continue;
                 }
                 for q in self.diag[k] + 1..self.row_ptr[k + 1] {
-                    let j = self.col_idx[q];
+                    let j = self.col_idx[q] as usize;
                     let pos = self.marker[j];
                     if pos != usize::MAX {
                         self.ilu[pos] -= lik * self.ilu[q];
@@ -231,7 +235,7 @@ impl IluGmres {
                 }
             }
             for p in lo..hi {
-                self.marker[self.col_idx[p]] = usize::MAX;
+                self.marker[self.col_idx[p] as usize] = usize::MAX;
             }
             let d = self.ilu[self.diag[i]];
             if d == 0.0 || !d.is_finite() {
@@ -243,13 +247,13 @@ impl IluGmres {
 
     /// `out = M·x`.
     fn apply_m(&self, x: &[f64], out: &mut [f64]) {
-        for (i, o) in out.iter_mut().enumerate() {
-            let (lo, hi) = (self.row_ptr[i], self.row_ptr[i + 1]);
-            let mut acc = 0.0;
-            for p in lo..hi {
-                acc += self.m_vals[p] * x[self.col_idx[p]];
-            }
-            *o = acc;
+        for (o, w) in out.iter_mut().zip(self.row_ptr.windows(2)) {
+            let (lo, hi) = (w[0], w[1]);
+            *o = self.m_vals[lo..hi]
+                .iter()
+                .zip(&self.col_idx[lo..hi])
+                .map(|(&a, &c)| a * x[c as usize])
+                .sum();
         }
     }
 
@@ -257,19 +261,198 @@ impl IluGmres {
     fn precondition(&self, v: &mut [f64]) {
         let n = self.n;
         for i in 0..n {
-            let mut acc = v[i];
-            for p in self.row_ptr[i]..self.diag[i] {
-                acc -= self.ilu[p] * v[self.col_idx[p]];
-            }
-            v[i] = acc;
+            let (lo, d) = (self.row_ptr[i], self.diag[i]);
+            let s: f64 = self.ilu[lo..d]
+                .iter()
+                .zip(&self.col_idx[lo..d])
+                .map(|(&a, &c)| a * v[c as usize])
+                .sum();
+            v[i] -= s;
         }
         for i in (0..n).rev() {
-            let d = self.diag[i];
-            let mut acc = v[i];
-            for p in d + 1..self.row_ptr[i + 1] {
-                acc -= self.ilu[p] * v[self.col_idx[p]];
+            let (d, hi) = (self.diag[i], self.row_ptr[i + 1]);
+            let s: f64 = self.ilu[d + 1..hi]
+                .iter()
+                .zip(&self.col_idx[d + 1..hi])
+                .map(|(&a, &c)| a * v[c as usize])
+                .sum();
+            v[i] = (v[i] - s) / self.ilu[d];
+        }
+    }
+
+    /// GMRES on `D·M·D⁻¹ (D x) = D b` with `D = diag(weights)` (identity without weights),
+    /// right-preconditioned: it minimises the weighted residual `‖D(b − Mx)‖₂` and stops
+    /// when that is `≤ max(tol·‖D b‖₂, abs_rms·√n)`. `rhs` becomes `x` (NaN when the budget
+    /// ran out first).
+    fn gmres(&self, rhs: &mut [f64], weights: Option<&[f64]>, abs_rms: f64) {
+        let n = self.n;
+        self.solves.set(self.solves.get() + 1);
+        let mut guard = self.work.borrow_mut();
+        let wk = &mut *guard;
+        let m = self.restart;
+        if wk.h.len() != (m + 1) * m || wk.w.len() != n {
+            // The Krylov vectors `v` and their preconditioned images `zs` grow as far as the
+            // solves use them (most stop after a few iterations).
+            wk.v.clear();
+            wk.zs.clear();
+            wk.h = vec![0.0; (m + 1) * m];
+            wk.cs = vec![0.0; m];
+            wk.sn = vec![0.0; m];
+            wk.g = vec![0.0; m + 1];
+            wk.y = vec![0.0; m];
+            wk.w = vec![0.0; n];
+            wk.x = vec![0.0; n];
+        }
+        let scale = |v: &mut [f64]| {
+            if let Some(d) = weights {
+                for (a, &di) in v.iter_mut().zip(d) {
+                    *a *= di;
+                }
             }
-            v[i] = acc / self.ilu[d];
+        };
+        // Weighted right-hand side D·b.
+        wk.w.copy_from_slice(rhs);
+        scale(&mut wk.w);
+        let bnorm = norm(&wk.w);
+        if bnorm == 0.0 {
+            rhs.fill(0.0);
+            return;
+        }
+        if !bnorm.is_finite() || !self.factored {
+            rhs.fill(f64::NAN);
+            return;
+        }
+        #[allow(clippy::cast_precision_loss, reason = "a dimension")]
+        let target = (self.tol * bnorm).max(abs_rms * (n as f64).sqrt());
+        wk.x.fill(0.0);
+        let mut used = 0usize;
+        // r₀ = D b (x₀ = 0).
+        let mut beta = bnorm;
+        let mut converged = false;
+        while used < self.max_iter {
+            let Work {
+                v,
+                zs,
+                h,
+                cs,
+                sn,
+                g,
+                y,
+                w,
+                x,
+            } = &mut *wk;
+            if v.len() < n {
+                v.resize(n, 0.0);
+            }
+            for (vi, &wi) in v[..n].iter_mut().zip(w.iter()) {
+                *vi = wi / beta;
+            }
+            g.fill(0.0);
+            g[0] = beta;
+            let mut k_done = 0;
+            for j in 0..m {
+                // z_j = P⁻¹D⁻¹v_j (kept for the update), w = D·M·z_j.
+                if zs.len() < (j + 1) * n {
+                    zs.resize((j + 1) * n, 0.0);
+                }
+                let zj = &mut zs[j * n..(j + 1) * n];
+                zj.copy_from_slice(&v[j * n..(j + 1) * n]);
+                if let Some(d) = weights {
+                    for (a, &di) in zj.iter_mut().zip(d) {
+                        *a /= di;
+                    }
+                }
+                self.precondition(zj);
+                self.apply_m(zj, w);
+                scale(w);
+                // Modified Gram–Schmidt.
+                for i in 0..=j {
+                    let vi = &v[i * n..(i + 1) * n];
+                    let hij: f64 = vi.iter().zip(w.iter()).map(|(a, b)| a * b).sum();
+                    h[j * (m + 1) + i] = hij;
+                    for (wk, &a) in w.iter_mut().zip(vi) {
+                        *wk -= hij * a;
+                    }
+                }
+                let hn = norm(w);
+                h[j * (m + 1) + j + 1] = hn;
+                if hn > 0.0 && j + 1 < m {
+                    if v.len() < (j + 2) * n {
+                        v.resize((j + 2) * n, 0.0);
+                    }
+                    let (_, rest) = v.split_at_mut((j + 1) * n);
+                    for (o, &a) in rest[..n].iter_mut().zip(w.iter()) {
+                        *o = a / hn;
+                    }
+                }
+                // Apply the previous rotations, then a new one to zero h[j+1, j].
+                let col = &mut h[j * (m + 1)..(j + 1) * (m + 1)];
+                for i in 0..j {
+                    let t = cs[i] * col[i] + sn[i] * col[i + 1];
+                    col[i + 1] = -sn[i] * col[i] + cs[i] * col[i + 1];
+                    col[i] = t;
+                }
+                let r = col[j].hypot(col[j + 1]);
+                let (c, s) = if r == 0.0 {
+                    (1.0, 0.0)
+                } else {
+                    (col[j] / r, col[j + 1] / r)
+                };
+                cs[j] = c;
+                sn[j] = s;
+                col[j] = r;
+                col[j + 1] = 0.0;
+                g[j + 1] = -s * g[j];
+                g[j] *= c;
+                used += 1;
+                k_done = j + 1;
+                if g[j + 1].abs() <= target || hn == 0.0 || used >= self.max_iter {
+                    break;
+                }
+            }
+            // y = H⁻¹g (upper triangular k × k), x += Σ y_i z_i (= P⁻¹D⁻¹·V y: no further
+            // preconditioner sweep).
+            for i in (0..k_done).rev() {
+                let mut acc = g[i];
+                for l in i + 1..k_done {
+                    acc -= h[l * (m + 1) + i] * y[l];
+                }
+                let d = h[i * (m + 1) + i];
+                y[i] = if d == 0.0 { 0.0 } else { acc / d };
+            }
+            for (i, &yi) in y[..k_done].iter().enumerate() {
+                for (o, &a) in x.iter_mut().zip(&zs[i * n..(i + 1) * n]) {
+                    *o += yi * a;
+                }
+            }
+            // Converged by the recurrence's residual |g_k| (exact in exact arithmetic, and
+            // far from rounding at tol = 1e-10): done without another product.
+            if g[k_done].abs() <= target {
+                converged = true;
+                break;
+            }
+            // Restart from the true residual r = D(b − M x) (guards against the
+            // recurrence's drift).
+            self.apply_m(x, w);
+            for (o, &b) in w.iter_mut().zip(rhs.iter()) {
+                *o = b - *o;
+            }
+            scale(w);
+            beta = norm(w);
+            if beta <= target {
+                converged = true;
+                break;
+            }
+            if !beta.is_finite() {
+                break;
+            }
+        }
+        self.iterations.set(self.iterations.get() + used as u64);
+        if converged {
+            rhs.copy_from_slice(&wk.x);
+        } else {
+            self.failures.set(self.failures.get() + 1);
+            rhs.fill(f64::NAN);
         }
     }
 }
@@ -282,6 +465,10 @@ impl LinearSolver for IluGmres {
     fn factor(&mut self, jac: &Jacobian, shift: f64) -> Result<(), SingularMatrix> {
         self.factored = false;
         let n = jac.dim();
+        if u32::try_from(n).is_err() {
+            // 32-bit column indices: more than 4·10⁹ unknowns are out of reach.
+            return Err(SingularMatrix { column: 0 });
+        }
         match &jac.storage {
             Storage::Sparse {
                 col_ptr,
@@ -324,148 +511,14 @@ impl LinearSolver for IluGmres {
     }
 
     fn solve_in_place(&self, rhs: &mut [f64]) {
-        let n = self.n;
-        self.solves.set(self.solves.get() + 1);
-        let mut guard = self.work.borrow_mut();
-        let wk = &mut *guard;
-        let m = self.restart;
-        if wk.v.len() != (m + 1) * n {
-            wk.v = vec![0.0; (m + 1) * n];
-            wk.h = vec![0.0; (m + 1) * m];
-            wk.cs = vec![0.0; m];
-            wk.sn = vec![0.0; m];
-            wk.g = vec![0.0; m + 1];
-            wk.y = vec![0.0; m];
-            wk.z = vec![0.0; n];
-            wk.w = vec![0.0; n];
-            wk.x = vec![0.0; n];
-        }
-        let bnorm = norm(rhs);
-        if bnorm == 0.0 {
-            return;
-        }
-        if !bnorm.is_finite() || !self.factored {
-            rhs.fill(f64::NAN);
-            return;
-        }
-        let target = self.tol * bnorm;
-        wk.x.fill(0.0);
-        let mut used = 0usize;
-        // r₀ = b (x₀ = 0).
-        wk.w.copy_from_slice(rhs);
-        let mut beta = bnorm;
-        let mut converged = false;
-        while used < self.max_iter {
-            let Work {
-                v,
-                h,
-                cs,
-                sn,
-                g,
-                y,
-                z,
-                w,
-                x,
-            } = &mut *wk;
-            for (vi, &wi) in v[..n].iter_mut().zip(w.iter()) {
-                *vi = wi / beta;
-            }
-            g.fill(0.0);
-            g[0] = beta;
-            let mut k_done = 0;
-            for j in 0..m {
-                // w = M·P⁻¹·v_j.
-                z.copy_from_slice(&v[j * n..(j + 1) * n]);
-                self.precondition(z);
-                self.apply_m(z, w);
-                // Modified Gram–Schmidt.
-                for i in 0..=j {
-                    let vi = &v[i * n..(i + 1) * n];
-                    let hij: f64 = vi.iter().zip(w.iter()).map(|(a, b)| a * b).sum();
-                    h[j * (m + 1) + i] = hij;
-                    for (wk, &a) in w.iter_mut().zip(vi) {
-                        *wk -= hij * a;
-                    }
-                }
-                let hn = norm(w);
-                h[j * (m + 1) + j + 1] = hn;
-                if hn > 0.0 {
-                    let (_, rest) = v.split_at_mut((j + 1) * n);
-                    for (o, &a) in rest[..n].iter_mut().zip(w.iter()) {
-                        *o = a / hn;
-                    }
-                }
-                // Apply the previous rotations, then a new one to zero h[j+1, j].
-                let col = &mut h[j * (m + 1)..(j + 1) * (m + 1)];
-                for i in 0..j {
-                    let t = cs[i] * col[i] + sn[i] * col[i + 1];
-                    col[i + 1] = -sn[i] * col[i] + cs[i] * col[i + 1];
-                    col[i] = t;
-                }
-                let r = col[j].hypot(col[j + 1]);
-                let (c, s) = if r == 0.0 {
-                    (1.0, 0.0)
-                } else {
-                    (col[j] / r, col[j + 1] / r)
-                };
-                cs[j] = c;
-                sn[j] = s;
-                col[j] = r;
-                col[j + 1] = 0.0;
-                g[j + 1] = -s * g[j];
-                g[j] *= c;
-                used += 1;
-                k_done = j + 1;
-                if g[j + 1].abs() <= target || hn == 0.0 || used >= self.max_iter {
-                    break;
-                }
-            }
-            // y = H⁻¹g (upper triangular k × k), x += P⁻¹·(V y).
-            for i in (0..k_done).rev() {
-                let mut acc = g[i];
-                for l in i + 1..k_done {
-                    acc -= h[l * (m + 1) + i] * y[l];
-                }
-                let d = h[i * (m + 1) + i];
-                y[i] = if d == 0.0 { 0.0 } else { acc / d };
-            }
-            z.fill(0.0);
-            for (i, &yi) in y[..k_done].iter().enumerate() {
-                for (o, &a) in z.iter_mut().zip(&v[i * n..(i + 1) * n]) {
-                    *o += yi * a;
-                }
-            }
-            self.precondition(z);
-            for (o, &a) in x.iter_mut().zip(z.iter()) {
-                *o += a;
-            }
-            // Converged by the recurrence's residual |g_k| (exact in exact arithmetic, and
-            // far from rounding at tol = 1e-10): done without another product.
-            if g[k_done].abs() <= target {
-                converged = true;
-                break;
-            }
-            // Restart from the true residual r = b − M x (guards against the recurrence's
-            // drift).
-            self.apply_m(x, w);
-            for (o, &b) in w.iter_mut().zip(rhs.iter()) {
-                *o = b - *o;
-            }
-            beta = norm(w);
-            if beta <= target {
-                converged = true;
-                break;
-            }
-            if !beta.is_finite() {
-                break;
-            }
-        }
-        self.iterations.set(self.iterations.get() + used as u64);
-        if converged {
-            rhs.copy_from_slice(&wk.x);
+        self.gmres(rhs, None, 0.0);
+    }
+
+    fn solve_in_place_to(&self, rhs: &mut [f64], weights: &[f64], tol: f64) {
+        if weights.len() == self.n && weights.iter().all(|w| w.is_finite() && *w > 0.0) {
+            self.gmres(rhs, Some(weights), tol.max(0.0));
         } else {
-            self.failures.set(self.failures.get() + 1);
-            rhs.fill(f64::NAN);
+            self.gmres(rhs, None, 0.0);
         }
     }
 

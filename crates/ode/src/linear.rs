@@ -42,6 +42,17 @@ pub trait LinearSolver {
     /// result is unspecified (the Rosenbrock solvers never solve then; they refactor).
     fn solve_in_place(&self, rhs: &mut [f64]);
 
+    /// As [`solve_in_place`](Self::solve_in_place), but an iterative solver may stop as
+    /// soon as the residual `r = rhs − (shift·I − J)·x` satisfies
+    /// `sqrt(mean((weightsᵢ·rᵢ)²)) ≤ tol` (an inexact Newton step: the caller's own
+    /// convergence test absorbs an error of that size), or when it meets its own relative
+    /// tolerance, whichever comes first. Direct solvers solve exactly (the default).
+    /// Weights that are not all positive and finite, or of the wrong length, are ignored.
+    fn solve_in_place_to(&self, rhs: &mut [f64], weights: &[f64], tol: f64) {
+        let _ = (weights, tol);
+        self.solve_in_place(rhs);
+    }
+
     /// Whether this solver wants the Jacobian stored sparse when the system declares a
     /// [`SparsityPattern`](crate::SparsityPattern) (the solver then allocates `nnz` values instead of `n²`).
     fn prefers_sparse(&self) -> bool {
@@ -539,6 +550,14 @@ impl LinearSolver for AutoLu {
             Self::Dense(l) => l.solve_in_place(rhs),
             Self::Sparse(l) => l.solve_in_place(rhs),
             Self::Gmres(l) => l.solve_in_place(rhs),
+        }
+    }
+
+    fn solve_in_place_to(&self, rhs: &mut [f64], weights: &[f64], tol: f64) {
+        match self {
+            Self::Dense(l) => l.solve_in_place(rhs),
+            Self::Sparse(l) => l.solve_in_place(rhs),
+            Self::Gmres(l) => l.solve_in_place_to(rhs, weights, tol),
         }
     }
 

@@ -238,3 +238,117 @@ fn auto_choice_by_dimension_and_names_round_trip() {
         "dense"
     );
 }
+
+/// The inexact solve (`solve_in_place_to`): with a loose weighted tolerance GMRES stops
+/// earlier than at its relative 1e-10, and the weighted RMS residual it returns meets the
+/// bound asked for; with tolerance 0 (or unusable weights) it is the full solve.
+#[test]
+fn inexact_solve_meets_its_weighted_residual_bound() {
+    let n = 400;
+    let pattern = random_pattern(n, 6, 23, true);
+    let mut g = SplitMix64::new(31);
+    let mut jac = Jacobian::sparse(&pattern);
+    for c in 0..n {
+        for &r in pattern.column(c) {
+            jac.set(r, c, g.range(-3.0, 3.0));
+        }
+    }
+    let shift = 9.0;
+    let b: Vec<f64> = (0..n).map(|i| (i as f64 * 0.91).cos()).collect();
+    let weights: Vec<f64> = (0..n).map(|i| 1.0 + 1e3 * ((i % 7) as f64)).collect();
+    let wrms = |x: &[f64]| {
+        let m = jac.to_dense();
+        let mut s = 0.0;
+        for i in 0..n {
+            let mut r = b[i] - shift * x[i];
+            for j in 0..n {
+                r += m[(i, j)] * x[j];
+            }
+            s += (weights[i] * r) * (weights[i] * r);
+        }
+        (s / n as f64).sqrt()
+    };
+    let mut full = IluGmres::new();
+    full.factor(&jac, shift).unwrap();
+    let mut x_full = b.clone();
+    full.solve_in_place(&mut x_full);
+    let it_full = full.iterations();
+    assert!(it_full >= 3, "the test matrix should need several iterations: {it_full}");
+    let r_full = wrms(&x_full);
+    for frac in [1e-1, 1e-3] {
+        let tol = frac * wrms(&vec![0.0; n]);
+        let mut loose = IluGmres::new();
+        loose.factor(&jac, shift).unwrap();
+        let mut x = b.clone();
+        loose.solve_in_place_to(&mut x, &weights, tol);
+        let r = wrms(&x);
+        assert!(r <= tol * (1.0 + 1e-9), "frac {frac}: residual {r:e} > {tol:e}");
+        assert!(
+            loose.iterations() < it_full,
+            "frac {frac}: {} iterations, the full solve took {it_full}",
+            loose.iterations()
+        );
+        assert_eq!(loose.failures(), 0);
+    }
+    // Weights that cannot be used: the unweighted full solve, bit for bit.
+    for w in [vec![0.0; n], vec![1.0; 3], vec![f64::NAN; n]] {
+        let mut s = IluGmres::new();
+        s.factor(&jac, shift).unwrap();
+        let mut x = b.clone();
+        s.solve_in_place_to(&mut x, &w, 1.0);
+        assert_eq!(x, x_full);
+    }
+    // Tolerance 0: the weighted system to the relative 1e-10, the same solution.
+    let mut s = IluGmres::new();
+    s.factor(&jac, shift).unwrap();
+    let mut x = b.clone();
+    s.solve_in_place_to(&mut x, &weights, 0.0);
+    for (a, f) in x.iter().zip(&x_full) {
+        assert!((a - f).abs() <= 1e-8 * (1.0 + f.abs()), "{a} vs {f}");
+    }
+    assert!(r_full.is_finite());
+    // A direct solver ignores the tolerance: the exact answer.
+    let mut lu = SparseLu::new();
+    lu.factor(&jac, shift).unwrap();
+    let mut x_lu = b.clone();
+    lu.solve_in_place_to(&mut x_lu, &weights, 1e6);
+    let mut x_lu2 = b.clone();
+    lu.solve_in_place(&mut x_lu2);
+    assert_eq!(x_lu, x_lu2);
+}
+
+/// BDF, whose Newton iteration asks GMRES only for an inexact solve, follows the run with
+/// the sparse direct LU to the integrator's tolerance.
+#[test]
+fn bdf_with_inexact_gmres_matches_sparse_lu() {
+    let n = 800;
+    let opts = Options::builder().rtol(1e-7).atol(1e-10).build().unwrap();
+    let y0: Vec<f64> = (0..n).map(|i| (i as f64 * 0.05).sin()).collect();
+    let mut krylov = Solver::with_linear_solver(Method::Bdf, n, &opts, IluGmres::new()).unwrap();
+    let mut direct = Solver::with_linear_solver(Method::Bdf, n, &opts, SparseLu::new()).unwrap();
+    let a = krylov
+        .run(&mut Chain::new(n), 0.0, 0.003, &y0, |_, _| {
+            ControlFlow::Continue(())
+        })
+        .unwrap();
+    let b = direct
+        .run(&mut Chain::new(n), 0.0, 0.003, &y0, |_, _| {
+            ControlFlow::Continue(())
+        })
+        .unwrap();
+    assert!(a.status.is_completed() && b.status.is_completed());
+    assert!(a.stats.linear_iterations > 0 && a.stats.linear_failures == 0);
+    let scale = b.y.iter().fold(0.0_f64, |m, v| m.max(v.abs()));
+    let d =
+        a.y.iter()
+            .zip(&b.y)
+            .map(|(x, y)| (x - y).abs())
+            .fold(0.0, f64::max);
+    // At t = 0.003 the states are still O(0.1) (decay rate 1000): both runs carry
+    // errors of order rtol·|y| + atol, and so does their difference.
+    assert!(scale > 0.01, "scale {scale:e}");
+    assert!(
+        d <= 1e-5 * scale + 1e-9,
+        "difference {d:e} (scale {scale:e})"
+    );
+}

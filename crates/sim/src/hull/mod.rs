@@ -101,6 +101,10 @@
 //! - Least squares by Householder QR: G. H. Golub and C. F. Van Loan, *Matrix
 //!   Computations*, 4th ed., Johns Hopkins University Press, 2013, §5.2–5.3.
 
+mod planar;
+
+pub use planar::PlanarHull;
+
 /// Default relative tolerance ε of the optimality gap, relative to s² with
 /// s = max_k ‖p_k‖ + ‖y‖ (see the module documentation).
 pub const DEFAULT_TOLERANCE: f64 = 1e-12;

@@ -7,7 +7,7 @@ use super::{PhaseSummary, RunStatus};
 use crate::SimError;
 use crate::closed_loop::ClosedLoop;
 use crate::driver::{Control, DriverOutcome, Probe};
-use crate::hull::HullProjector;
+use crate::hull::{HullProjector, PlanarHull};
 use crate::metrics::containment_error_output;
 use crate::record::{MemoryRecorder, Progress, Recorder};
 
@@ -51,6 +51,9 @@ pub(super) struct Meter {
     pub(super) memory: MemoryRecorder,
     pub(super) disk: Option<Box<dyn Recorder>>,
     hull: HullProjector,
+    /// The hull as a polygon at the current record time (z = 2): one build per row
+    /// instead of one Wolfe iteration per follower.
+    planar: PlanarHull,
     n: usize,
     m: usize,
     l: usize,
@@ -77,6 +80,7 @@ impl Meter {
             memory: MemoryRecorder::new(),
             disk: None,
             hull,
+            planar: PlanarHull::new(),
             n,
             m,
             l,
@@ -189,6 +193,7 @@ impl Meter {
             }
         }
         let graph = model.graph();
+        let planar = z == 2 && self.planar.build_symmetric(&self.y_leaders);
         for i in 0..n {
             containment_error_output(
                 graph.in_neighbours(i),
@@ -202,7 +207,12 @@ impl Meter {
             let e = &self.esy[i * z..(i + 1) * z];
             self.metrics_row[i] = e.iter().map(|v| v * v).sum::<f64>().sqrt();
             let yi = &self.y_followers[i * z..(i + 1) * z];
-            self.metrics_row[n + i] = if yi.iter().chain(&self.y_leaders).all(|v| v.is_finite()) {
+            self.metrics_row[n + i] = if !yi.iter().all(|v| v.is_finite()) {
+                f64::NAN
+            } else if let Some(d) = planar.then(|| self.planar.distance([yi[0], yi[1]])).flatten()
+            {
+                d
+            } else if self.y_leaders.iter().all(|v| v.is_finite()) {
                 self.hull
                     .symmetric_hull_distance(&self.y_leaders, yi)?
                     .distance
