@@ -579,6 +579,9 @@ fn dispatch(cli: Cli) -> Result<u8, Failure> {
             let mut cfg = p.run_config(protocol, t_end, min_speed);
             cfg.out_dir = Some(out.clone());
             cfg.trajectory = !no_trajectory;
+            // Only the figures read the rows back: without them the files hold every row
+            // and memory keeps the last (2N values per row add up for large swarms).
+            cfg.rows_in_memory = !no_figures;
             let r = run(s, &p.designs, &cfg).map_err(invalid)?;
             record_overrides(&out, &set)?;
             if !no_figures && !sig.stopped() {

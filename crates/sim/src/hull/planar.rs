@@ -128,10 +128,12 @@ impl PlanarHull {
             }
             let len2 = e[0] * e[0] + e[1] * e[1];
             let t = ((e[0] * d[0] + e[1] * d[1]) / len2).clamp(0.0, 1.0);
-            let dist = (d[0] - t * e[0]).hypot(d[1] - t * e[1]);
-            best = best.min(dist);
+            let (rx, ry) = (d[0] - t * e[0], d[1] - t * e[1]);
+            best = best.min(rx * rx + ry * ry);
         }
-        Some(if inside { 0.0 } else { best })
+        // Squared distances compared, one square root (coordinates are far from f64's
+        // overflow for any recordable state: the run stops at the blow-up bound).
+        Some(if inside { 0.0 } else { best.sqrt() })
     }
 }
 

@@ -68,10 +68,41 @@ pub(super) struct Meter {
     traj_row: Vec<f64>,
     trajectory: bool,
     cols: Vec<String>,
+    /// The summary's windows (the phases, then the whole run) and their maxima so far,
+    /// updated as the rows pass (the same numbers [`window_max`] takes from stored rows).
+    windows: Vec<[f64; 2]>,
+    maxima: Vec<WindowMax>,
+    /// `false`: the in-memory channels get only the last row, at [`Meter::close`].
+    rows_in_memory: bool,
+    last: Option<(f64, Vec<f64>, Vec<f64>)>,
+}
+
+/// Running maxima of one summary window.
+#[derive(Debug, Clone, Default)]
+pub(super) struct WindowMax {
+    pub(super) rows: usize,
+    pub(super) max_dist: Option<f64>,
+    pub(super) max_esy_norm: Option<f64>,
+}
+
+fn fold_max(best: Option<f64>, values: &[f64]) -> Option<f64> {
+    values.iter().fold(best, |b, &v| {
+        // NaN (a non-finite output) counts as infinitely far, as in `window_max`.
+        let v = if v.is_nan() { f64::INFINITY } else { v };
+        Some(b.map_or(v, |b: f64| b.max(v)))
+    })
 }
 
 impl Meter {
-    pub(super) fn new(model: &ClosedLoop, z: usize, trajectory: bool) -> Result<Meter, SimError> {
+    /// A meter for `windows` (the summary's phases, each `[t₀, t₁]`); with
+    /// `rows_in_memory` false the in-memory channels keep only the last row.
+    pub(super) fn new(
+        model: &ClosedLoop,
+        z: usize,
+        trajectory: bool,
+        windows: Vec<[f64; 2]>,
+        rows_in_memory: bool,
+    ) -> Result<Meter, SimError> {
         let lay = model.layout().clone();
         let (n, m, l) = (lay.n_followers, lay.n_leaders, lay.l);
         let hull = HullProjector::new(z, 2 * m)?;
@@ -95,6 +126,10 @@ impl Meter {
             traj_row: Vec::new(),
             trajectory,
             cols: Vec::new(),
+            maxima: vec![WindowMax::default(); windows.len()],
+            windows,
+            rows_in_memory,
+            last: None,
         };
         if trajectory {
             meter.cols = meter.columns_of(model);
@@ -274,17 +309,50 @@ impl Probe<ClosedLoop> for Meter {
                 message: format!("e^s_y of follower {} is not finite at t = {t}", k + 1),
             }));
         }
-        self.memory.record(0, t, &self.metrics_row)?;
+        let n = self.n;
+        for (w, acc) in self.windows.iter().zip(&mut self.maxima) {
+            if t >= w[0] - 1e-12 && t <= w[1] + 1e-12 {
+                acc.rows += 1;
+                acc.max_dist = fold_max(acc.max_dist, &self.metrics_row[n..]);
+                acc.max_esy_norm = fold_max(acc.max_esy_norm, &self.metrics_row[..n]);
+            }
+        }
+        if self.rows_in_memory {
+            self.memory.record(0, t, &self.metrics_row)?;
+        } else {
+            let (lt, lm, ltr) = self.last.get_or_insert_with(Default::default);
+            *lt = t;
+            lm.clone_from(&self.metrics_row);
+            if self.trajectory {
+                ltr.clone_from(&self.traj_row);
+            }
+        }
         if let Some(d) = self.disk.as_mut() {
             d.record(0, t, &self.metrics_row)?;
         }
         if self.trajectory {
-            self.memory.record(1, t, &self.traj_row)?;
+            if self.rows_in_memory {
+                self.memory.record(1, t, &self.traj_row)?;
+            }
             if let Some(d) = self.disk.as_mut() {
                 d.record(1, t, &self.traj_row)?;
             }
         }
         Ok(Control::Continue)
+    }
+}
+
+impl Meter {
+    /// After the run: the last row into the in-memory channels when only it is kept, and
+    /// the windows' maxima.
+    pub(super) fn close(&mut self) -> Result<Vec<WindowMax>, SimError> {
+        if let Some((t, m, tr)) = self.last.take() {
+            self.memory.record(0, t, &m)?;
+            if self.trajectory {
+                self.memory.record(1, t, &tr)?;
+            }
+        }
+        Ok(std::mem::take(&mut self.maxima))
     }
 }
 
@@ -317,15 +385,14 @@ pub(super) fn phase_name(t0: f64, t1: f64, onset: Option<f64>) -> String {
     }
 }
 
-pub(super) fn phase(memory: &MemoryRecorder, name: String, t0: f64, t1: f64) -> PhaseSummary {
-    let (max_dist, rows) = window_max(memory, "dist_", t0, t1);
-    let (max_esy_norm, _) = window_max(memory, "esy_norm_", t0, t1);
+pub(super) fn phase(name: String, t0: f64, t1: f64, acc: WindowMax) -> PhaseSummary {
+    // With no follower there is no column, hence no maximum.
     PhaseSummary {
         name,
         t0,
         t1,
-        rows,
-        max_dist,
-        max_esy_norm,
+        rows: acc.rows,
+        max_dist: acc.max_dist,
+        max_esy_norm: acc.max_esy_norm,
     }
 }

@@ -47,6 +47,11 @@ pub struct RunConfig {
     pub out_dir: Option<PathBuf>,
     /// Record the full trajectory channel (in memory and on disk).
     pub trajectory: bool,
+    /// Keep every recorded row in [`RunResult::memory`] (default); `false` keeps only the
+    /// last one there (the files still get every row, the summary's phase maxima are
+    /// the same): for large swarms, whose rows would otherwise fill the memory
+    /// (2N values per row, 2001 rows for 20 s).
+    pub rows_in_memory: bool,
     /// Show a progress line on stderr (only on a terminal, only after 1 s).
     pub progress: bool,
     /// Set from another thread (e.g. a Ctrl-C handler) to stop the run cleanly.
@@ -77,6 +82,7 @@ impl RunConfig {
             t_end: None,
             out_dir: None,
             trajectory: true,
+            rows_in_memory: true,
             progress: false,
             stop: None,
             method: None,
@@ -254,6 +260,7 @@ pub fn simulation(scenario: &Scenario, model: ClosedLoop, cfg: &RunConfig) -> Si
         .blow_up(scenario.simulation.blow_up)
         .phases(scenario.simulation.phases.clone())
         .trajectory(cfg.trajectory)
+        .rows_in_memory(cfg.rows_in_memory)
         .progress(cfg.progress);
     if let Some(h) = scenario.integrator.max_step {
         sim = sim.max_step(h);
@@ -327,6 +334,7 @@ pub struct Simulation {
     phases: Vec<[f64; 2]>,
     out_dir: Option<PathBuf>,
     trajectory: bool,
+    rows_in_memory: bool,
     progress: bool,
     stop: Option<Arc<AtomicBool>>,
     stall: Option<StallProbe>,
@@ -374,6 +382,7 @@ impl Simulation {
             phases: Vec::new(),
             out_dir: None,
             trajectory: true,
+            rows_in_memory: true,
             progress: false,
             stop: None,
             stall: None,
@@ -488,6 +497,16 @@ impl Simulation {
         self
     }
 
+    /// Keep every recorded row in [`RunResult::memory`] (default on). Off, only the last
+    /// row is kept there ([`RunResult::max_dist`] and [`RunResult::dist_at`] then see that
+    /// row alone); the files get every row and the summary's phase maxima are the same,
+    /// taken as the rows pass. For large swarms: 2N metrics values per row.
+    #[must_use]
+    pub fn rows_in_memory(mut self, on: bool) -> Simulation {
+        self.rows_in_memory = on;
+        self
+    }
+
     /// A progress line on stderr (only on a terminal, only after 1 s).
     #[must_use]
     pub fn progress(mut self, on: bool) -> Simulation {
@@ -570,6 +589,7 @@ impl Simulation {
             phases,
             out_dir,
             trajectory,
+            rows_in_memory,
             progress,
             stop,
             stall,
@@ -610,7 +630,9 @@ impl Simulation {
         }
         let layout = model.layout().clone();
         let z = model.output_dim();
-        let mut meter = Meter::new(&model, z, trajectory)?;
+        let mut windows = phases.clone();
+        windows.push([t0, t_end]);
+        let mut meter = Meter::new(&model, z, trajectory, windows, rows_in_memory)?;
         let mut channels = vec![ChannelSpec::new("metrics", meter.metrics_columns())];
         if trajectory {
             channels.push(ChannelSpec::new("trajectory", meter.trajectory_columns()));
@@ -692,6 +714,7 @@ impl Simulation {
                 return Err(e);
             }
         };
+        let maxima = meter.close()?;
         let Meter {
             mut memory, disk, ..
         } = meter;
@@ -701,11 +724,18 @@ impl Simulation {
         }
 
         let onset = ClosedLoop::next_breakpoint(&model, -f64::MAX);
+        let mut maxima = maxima.into_iter();
         let mut phases: Vec<PhaseSummary> = phases
             .iter()
-            .map(|&[p0, p1]| phase(&memory, phase_name(p0, p1, onset), p0, p1))
+            .zip(maxima.by_ref())
+            .map(|(&[p0, p1], acc)| phase(phase_name(p0, p1, onset), p0, p1, acc))
             .collect();
-        phases.push(phase(&memory, "whole run".to_owned(), t0, t_end));
+        phases.push(phase(
+            "whole run".to_owned(),
+            t0,
+            t_end,
+            maxima.next().unwrap_or_default(),
+        ));
         let final_dist = memory
             .channel("metrics")
             .map(|ch| {
