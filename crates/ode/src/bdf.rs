@@ -539,8 +539,7 @@ impl<L: LinearSolver> Solver<L> {
                 bdf.delta[i] = (c * f[i] - bdf.psi[i] - bdf.corr[i]) * scale;
             }
             let (it0, fail0) = (self.lin.iterations(), self.lin.failed_solves());
-            self.lin
-                .solve_in_place_to(&mut bdf.delta, &bdf.wt, lin_tol);
+            self.lin.solve_in_place_to(&mut bdf.delta, &bdf.wt, lin_tol);
             self.stats.linear_solves += 1;
             self.stats.linear_iterations += self.lin.iterations() - it0;
             self.stats.linear_failures += self.lin.failed_solves() - fail0;

@@ -7,9 +7,16 @@
 //! GMRES on `M Ũ⁻¹L̃⁻¹ z = b`, `x = Ũ⁻¹L̃⁻¹ z`, with modified Gram–Schmidt and Givens rotations,
 //! until the residual `‖b − Mx‖` (the Givens recurrence's value; the true residual is
 //! recomputed at each restart) is `≤ tol·‖b‖` (default `tol = 10⁻¹⁰`, restart length 20, at most 400
-//! iterations). Memory is `O(nnz + m·n)` — no fill — and one iteration costs one sparse
-//! product and two triangular sweeps over the pattern, so the cost per step grows linearly
-//! with the number of unknowns where a direct LU's fill on an expander-like graph does not.
+//! iterations). The preconditioned basis vectors `Ũ⁻¹L̃⁻¹vⱼ` are kept, so the update
+//! `x += Σ yⱼ Ũ⁻¹L̃⁻¹vⱼ` needs no further sweep. [`LinearSolver::solve_in_place_to`] (BDF's
+//! inexact Newton solves) runs the same iteration on the weighted system
+//! `D M D⁻¹ (Dx) = Db`, `D = diag(weights)`, and also stops once the weighted RMS residual
+//! `‖D(b − Mx)‖/√n` is below the caller's tolerance (flexible-GMRES-style storage of the
+//! preconditioned vectors: Saad §9.4.1). Memory is `O(nnz + m·n)` — no fill; the basis grows
+//! only as far as the solves use it — and one iteration costs one sparse product and two
+//! triangular sweeps over the pattern (32-bit column indices), so the cost per step grows
+//! linearly with the number of unknowns where a direct LU's fill on an expander-like graph
+//! does not.
 //!
 //! A solve that does not reach the tolerance within the iteration budget returns NaN in
 //! every component: the integrators treat that like any non-finite stage (the step is

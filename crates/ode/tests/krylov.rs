@@ -273,7 +273,10 @@ fn inexact_solve_meets_its_weighted_residual_bound() {
     let mut x_full = b.clone();
     full.solve_in_place(&mut x_full);
     let it_full = full.iterations();
-    assert!(it_full >= 3, "the test matrix should need several iterations: {it_full}");
+    assert!(
+        it_full >= 3,
+        "the test matrix should need several iterations: {it_full}"
+    );
     let r_full = wrms(&x_full);
     for frac in [1e-1, 1e-3] {
         let tol = frac * wrms(&vec![0.0; n]);
@@ -282,7 +285,10 @@ fn inexact_solve_meets_its_weighted_residual_bound() {
         let mut x = b.clone();
         loose.solve_in_place_to(&mut x, &weights, tol);
         let r = wrms(&x);
-        assert!(r <= tol * (1.0 + 1e-9), "frac {frac}: residual {r:e} > {tol:e}");
+        assert!(
+            r <= tol * (1.0 + 1e-9),
+            "frac {frac}: residual {r:e} > {tol:e}"
+        );
         assert!(
             loose.iterations() < it_full,
             "frac {frac}: {} iterations, the full solve took {it_full}",

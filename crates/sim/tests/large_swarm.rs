@@ -93,5 +93,8 @@ fn planar_hull_metric_matches_wolfe_on_a_generated_swarm() {
             }
         }
     }
-    assert!(outside > 0, "no follower outside the hull: the test would not test");
+    assert!(
+        outside > 0,
+        "no follower outside the hull: the test would not test"
+    );
 }

@@ -48,7 +48,10 @@ impl PlanarHull {
     pub fn build_symmetric(&mut self, leaders: &[f64]) -> bool {
         self.vertices.clear();
         self.points.clear();
-        if leaders.is_empty() || leaders.len() % 2 != 0 || !leaders.iter().all(|v| v.is_finite()) {
+        if leaders.is_empty()
+            || !leaders.len().is_multiple_of(2)
+            || !leaders.iter().all(|v| v.is_finite())
+        {
             return false;
         }
         for p in leaders.chunks_exact(2) {
@@ -195,7 +198,10 @@ mod tests {
             }
         }
         // Every kind of case occurred.
-        assert!(built > 2000 && refused > 500 && outside > 10_000, "{built} {refused} {outside}");
+        assert!(
+            built > 2000 && refused > 500 && outside > 10_000,
+            "{built} {refused} {outside}"
+        );
     }
 
     #[test]

@@ -244,7 +244,9 @@ impl Meter {
             let yi = &self.y_followers[i * z..(i + 1) * z];
             self.metrics_row[n + i] = if !yi.iter().all(|v| v.is_finite()) {
                 f64::NAN
-            } else if let Some(d) = planar.then(|| self.planar.distance([yi[0], yi[1]])).flatten()
+            } else if let Some(d) = planar
+                .then(|| self.planar.distance([yi[0], yi[1]]))
+                .flatten()
             {
                 d
             } else if self.y_leaders.iter().all(|v| v.is_finite()) {
