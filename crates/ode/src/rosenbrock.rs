@@ -348,7 +348,7 @@ impl<L: LinearSolver> Solver<L> {
                     *x += g * d;
                 }
             }
-            solve_counted(&self.lin, &mut self.stats, u);
+            solve_counted(&self.lin, &mut self.stats, |lin| lin.solve_in_place(u));
         }
         let s = tab.s;
         combine(&mut self.y_new, &self.y, 1.0, &tab.m[..s], &self.stages, n);
