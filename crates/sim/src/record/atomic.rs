@@ -7,14 +7,20 @@ use std::path::{Path, PathBuf};
 use std::sync::Mutex;
 use std::sync::atomic::{AtomicU64, Ordering};
 
+use sha2::{Digest as _, Sha256};
+
 use crate::record::RecordError;
 
 /// Counter of the temporary names handed out by this process.
 static TMP_COUNTER: AtomicU64 = AtomicU64::new(0);
 
-/// The final paths committed by this process, in commit order (see
-/// [`files_written_under`]).
-static WRITTEN: Mutex<Vec<PathBuf>> = Mutex::new(Vec::new());
+/// The final paths committed by this process, in commit order, each with the
+/// size and SHA-256 of the content committed when the writer could hash it
+/// while writing (see [`files_written_under`], [`committed_digest`]).
+static WRITTEN: Mutex<Vec<(PathBuf, Option<ContentDigest>)>> = Mutex::new(Vec::new());
+
+/// Size in bytes and SHA-256 (lower-case hex) of a file's content.
+pub(crate) type ContentDigest = (u64, String);
 
 /// The temporary sibling used while `path` is written: the file name with
 /// `.<pid>-<counter>.tmp` appended (`metrics.csv` →
@@ -44,11 +50,21 @@ thread_local! {
     pub(crate) static FIXED_TMP_NAME: std::cell::Cell<bool> = const { std::cell::Cell::new(false) };
 }
 
-/// Records that `path` was committed (renamed into place) by this process.
-fn note_written(path: &Path) {
+/// Records that `path` was committed (renamed into place) by this process,
+/// with the digest of the committed content if the writer computed it.
+fn note_written(path: &Path, digest: Option<ContentDigest>) {
     if let Ok(mut w) = WRITTEN.lock() {
-        w.push(path.to_path_buf());
+        w.push((path.to_path_buf(), digest));
     }
+}
+
+/// Size and SHA-256 of the content of `path` at its last commit by this
+/// process, when the writer hashed the bytes as it wrote them (every
+/// [`AtomicFile`] and the MCAP recorder do); `None` otherwise. The manifest
+/// uses it instead of reading the file back.
+pub(crate) fn committed_digest(path: &Path) -> Option<ContentDigest> {
+    let w = WRITTEN.lock().ok()?;
+    w.iter().rev().find(|(p, _)| p == path)?.1.clone()
 }
 
 /// The files committed by this process (through [`AtomicFile`],
@@ -58,26 +74,35 @@ fn note_written(path: &Path) {
 /// given it. Used to build the completion manifest.
 #[must_use]
 pub fn files_written_under(dir: &Path) -> Vec<PathBuf> {
-    let w = WRITTEN.lock().map(|w| w.clone()).unwrap_or_default();
+    let Ok(w) = WRITTEN.lock() else {
+        return Vec::new();
+    };
     let mut seen = std::collections::HashSet::new();
-    w.into_iter()
-        .filter(|p| p.starts_with(dir) && seen.insert(p.clone()))
+    w.iter()
+        .filter(|(p, _)| p.starts_with(dir) && seen.insert(p))
+        .map(|(p, _)| p.clone())
         .collect()
 }
 
-/// `fsync`s `tmp` and renames it to `path`, then `fsync`s the parent
-/// directory (best effort: some file systems refuse to sync directories).
-pub(crate) fn sync_and_rename(tmp: &Path, path: &Path) -> Result<(), RecordError> {
+/// `fsync`s the temporary file `tmp` (written through `file`) and renames it
+/// to `path`, then `fsync`s the parent directory (best effort: some file
+/// systems refuse to sync directories). On failure `tmp` is removed.
+pub(crate) fn sync_and_rename(
+    file: TrickleSyncFile,
+    tmp: &Path,
+    path: &Path,
+) -> Result<(), RecordError> {
     let cleanup = |e: RecordError| {
         let _ = std::fs::remove_file(tmp);
         e
     };
-    File::open(tmp)
-        .and_then(|f| f.sync_all())
+    let (file, digest) = file.into_parts();
+    file.sync_all()
         .map_err(|e| cleanup(RecordError::io("sync", tmp, e)))?;
+    drop(file);
     std::fs::rename(tmp, path).map_err(|e| cleanup(RecordError::io("rename into", path, e)))?;
     sync_parent(path);
-    note_written(path);
+    note_written(path, digest);
     Ok(())
 }
 
@@ -100,30 +125,70 @@ fn sync_parent(path: &Path) {
 /// syncs happen on the thread that writes (the recorders' background thread
 /// in [`crate::record::CsvMcapRecorder::background`] mode), overlapping the
 /// computation instead of adding ≈ 2 ms per MB at the end of a run.
+///
+/// It also hashes what it writes (SHA-256, on the same thread) as long as
+/// every write appends to a file that started empty, so that the completion
+/// manifest need not read the file back; a seek away from the end (or a
+/// file that was not empty) drops the digest.
 #[derive(Debug)]
 pub struct TrickleSyncFile {
     file: File,
     unsynced: u64,
+    /// The file position (tracked, so that `stream_position` costs no system call).
+    pos: u64,
+    /// Bytes from the start of the file, valid while `digest` is `Some`.
+    len: u64,
+    /// SHA-256 of bytes `0..len`, while every write appended.
+    digest: Option<Sha256>,
 }
 
 impl TrickleSyncFile {
     /// Bytes written between two `fdatasync` calls (1 MiB).
     pub const CHUNK: u64 = 1 << 20;
 
-    /// Wraps an open file.
-    pub fn new(file: File) -> Self {
-        Self { file, unsynced: 0 }
+    /// Wraps an open file (hashed while written if it is empty and positioned
+    /// at its start, as a newly created file is).
+    pub fn new(mut file: File) -> Self {
+        let pos = file.stream_position().unwrap_or(u64::MAX);
+        let empty = pos == 0 && file.metadata().is_ok_and(|m| m.len() == 0);
+        Self {
+            file,
+            unsynced: 0,
+            pos,
+            len: 0,
+            digest: empty.then(Sha256::new),
+        }
     }
 
     /// The file.
     pub fn into_inner(self) -> File {
         self.file
     }
+
+    /// The file and, if every write appended to the initially empty file,
+    /// the size and SHA-256 of its content.
+    pub(crate) fn into_parts(self) -> (File, Option<ContentDigest>) {
+        let digest = self
+            .digest
+            .map(|h| (self.len, crate::record::meta::hex_digest(&h.finalize())));
+        (self.file, digest)
+    }
 }
 
 impl Write for TrickleSyncFile {
     fn write(&mut self, buf: &[u8]) -> std::io::Result<usize> {
         let n = self.file.write(buf)?;
+        if let Some(h) = self.digest.as_mut() {
+            if self.pos == self.len {
+                h.update(&buf[..n]);
+                self.len += n as u64;
+            } else {
+                self.digest = None;
+            }
+        }
+        if self.pos != u64::MAX {
+            self.pos += n as u64;
+        }
         self.unsynced += n as u64;
         if self.unsynced >= Self::CHUNK {
             // Best effort: the bytes are written, so `Ok(n)` must be returned
@@ -141,7 +206,17 @@ impl Write for TrickleSyncFile {
 
 impl Seek for TrickleSyncFile {
     fn seek(&mut self, pos: SeekFrom) -> std::io::Result<u64> {
-        self.file.seek(pos)
+        if pos == SeekFrom::Current(0) && self.pos != u64::MAX {
+            return Ok(self.pos);
+        }
+        let r = self.file.seek(pos);
+        // After a failed seek the position is unknown: ask the file next time.
+        self.pos = *r.as_ref().unwrap_or(&u64::MAX);
+        if self.pos != self.len {
+            // Writes from here would not append: hash by reading back instead.
+            self.digest = None;
+        }
+        r
     }
 }
 
@@ -208,16 +283,8 @@ impl AtomicFile {
         };
         let file = out
             .into_inner()
-            .map_err(|e| cleanup(RecordError::io("write", &self.tmp, e.into_error())))?
-            .into_inner();
-        file.sync_all()
-            .map_err(|e| cleanup(RecordError::io("sync", &self.tmp, e)))?;
-        drop(file);
-        std::fs::rename(&self.tmp, &self.path)
-            .map_err(|e| cleanup(RecordError::io("rename into", &self.path, e)))?;
-        sync_parent(&self.path);
-        note_written(&self.path);
-        Ok(())
+            .map_err(|e| cleanup(RecordError::io("write", &self.tmp, e.into_error())))?;
+        sync_and_rename(file, &tmp, &self.path)
     }
 }
 

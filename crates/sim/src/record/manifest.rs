@@ -13,7 +13,11 @@
 //! truncated afterwards does not, and a set without a manifest was never
 //! completed. The files listed are those this process committed under the
 //! directory ([`files_written_under`]); files left by earlier runs are not
-//! part of the set.
+//! part of the set. Each entry describes the content as this process
+//! committed it: the writers ([`AtomicFile`](crate::record::AtomicFile), the
+//! MCAP recorder) hash the bytes while writing them, on the thread that
+//! writes, so the manifest reads back only a file whose writer could not
+//! hash it (one that was written out of order).
 
 use std::io::Read as _;
 use std::path::{Path, PathBuf};
@@ -21,7 +25,7 @@ use std::path::{Path, PathBuf};
 use serde::{Deserialize, Serialize};
 use sha2::{Digest, Sha256};
 
-use crate::record::atomic::files_written_under;
+use crate::record::atomic::{committed_digest, files_written_under};
 use crate::record::lock::LOCK_FILE_NAME;
 use crate::record::{RecordError, write_json_atomic};
 
@@ -104,7 +108,12 @@ pub fn write_manifest(
         {
             continue;
         }
-        let (bytes, sha256) = hash_file(p)?;
+        // The digest of what this process committed, taken while writing;
+        // read back only for a file whose writer could not hash it.
+        let (bytes, sha256) = match committed_digest(p) {
+            Some(d) => d,
+            None => hash_file(p)?,
+        };
         files.push(ManifestEntry {
             path: relative(dir, p),
             bytes,

@@ -235,6 +235,10 @@ impl Recorder for McapRecorder {
         let opts = mcap::WriteOptions::new()
             .compression(Some(mcap::Compression::Zstd))
             .compression_level(ZSTD_LEVEL)
+            // Each chunk is assembled in memory and appended, instead of a
+            // placeholder header patched by seeking back: the file is
+            // written front to back, so it is hashed as it is written.
+            .disable_seeking(true)
             .profile("")
             .library(concat!("paboc-sim ", env!("CARGO_PKG_VERSION")));
         let mut w = opts
@@ -313,14 +317,15 @@ impl Recorder for McapRecorder {
             .and_then(|_summary| {
                 w.into_inner()
                     .into_inner()
-                    .map(drop)
                     .map_err(|e| RecordError::io("write", &self.tmp, e.into_error()))
             });
-        if let Err(e) = written {
-            let _ = std::fs::remove_file(&self.tmp);
-            return Err(e);
+        match written {
+            Ok(file) => sync_and_rename(file, &self.tmp, &self.path),
+            Err(e) => {
+                let _ = std::fs::remove_file(&self.tmp);
+                Err(e)
+            }
         }
-        sync_and_rename(&self.tmp, &self.path)
     }
 }
 

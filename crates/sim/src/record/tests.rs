@@ -1449,3 +1449,57 @@ fn mcap_extras_metadata_attachment_units_and_zstd_chunks() {
     // The messages still read back.
     assert_eq!(mcap::MessageStream::new(&bytes).unwrap().count(), 2000);
 }
+
+#[test]
+fn committed_digests_are_those_of_the_files_and_a_seek_drops_them() {
+    use std::io::{Seek, SeekFrom, Write};
+    let dir = TempDir::new("digest");
+    let sha = |p: &Path| crate::record::manifest::hash_file(p).unwrap();
+
+    // Appended in pieces (several trickle-sync chunks): the digest taken while
+    // writing is that of the committed file.
+    let appended = dir.path().join("appended.csv");
+    let mut f = AtomicFile::create(&appended).unwrap();
+    for k in 0..200_000 {
+        writeln!(f, "{k},{}", k * 7).unwrap();
+    }
+    f.commit().unwrap();
+    let got = super::atomic::committed_digest(&appended).expect("hashed while written");
+    assert_eq!(got, sha(&appended));
+
+    // Written out of order (a seek back, an overwrite): no digest is kept, so
+    // the manifest reads the file back.
+    let patched = dir.path().join("patched.bin");
+    let mut f = AtomicFile::create(&patched).unwrap();
+    f.write_all(b"0123456789").unwrap();
+    let w = f.writer();
+    w.seek(SeekFrom::Start(2)).unwrap();
+    w.write_all(b"ab").unwrap();
+    f.commit().unwrap();
+    assert_eq!(std::fs::read(&patched).unwrap(), b"01ab456789");
+    assert_eq!(super::atomic::committed_digest(&patched), None);
+
+    // The MCAP file is written front to back and hashed as written; the
+    // manifest of the set matches a reading of every file.
+    let mut rec = CsvMcapRecorder::new(dir.path()).background(true);
+    rec.start(&[ChannelSpec::new("metrics", ["dist_1", "dist_2"])])
+        .unwrap();
+    for k in 0..5000 {
+        let t = f64::from(k) * 0.01;
+        rec.record(0, t, &[t.sin(), t.cos() * 1e-7]).unwrap();
+    }
+    rec.finish().unwrap();
+    for name in ["run.mcap", "metrics.csv"] {
+        let p = dir.path().join(name);
+        assert_eq!(
+            super::atomic::committed_digest(&p).as_ref(),
+            Some(&sha(&p)),
+            "{name}"
+        );
+    }
+    let manifest = dir.path().join("summary.json");
+    crate::record::write_manifest(&manifest, dir.path(), "test", "completed").unwrap();
+    let v = crate::record::verify(&manifest).unwrap();
+    assert!(v.ok(), "{:?}", v.problems);
+    assert_eq!(v.manifest.files.len(), 4);
+}
