@@ -7,7 +7,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::mpsc::{Receiver, Sender, SyncSender};
 use std::thread::JoinHandle;
 
-use crate::record::mcap_file::log_time_ns;
+use crate::record::mcap_file::{JsonKeys, log_time_ns};
 use crate::record::{
     ChannelSpec, CsvRecorder, FormattedRow, McapExtras, McapRecorder, RecordError, Recorder,
     check_row, validate_specs,
@@ -40,7 +40,10 @@ const QUEUE_BATCHES: usize = 4;
 /// conversion and the writes run on a thread of their own, so the caller
 /// (the integration loop) only copies each row into a batch of
 /// 64 rows; at most 4 batches are queued (the caller waits when the writer
-/// falls behind, memory stays bounded). What changes for the caller:
+/// falls behind, memory stays bounded). That thread formats the numbers,
+/// writes the CSV files and encodes the MCAP messages; a second thread
+/// compresses and writes `run.mcap` (batches of 64 messages, at most 4
+/// queued), so that compression overlaps the formatting. What changes for the caller:
 ///
 /// - [`start`](Recorder::start) opens the files on the calling thread, so
 ///   a missing directory is reported there as before;
@@ -50,7 +53,8 @@ const QUEUE_BATCHES: usize = 4;
 ///   when the queue is full) or by [`finish`](Recorder::finish);
 /// - `finish` (or dropping the recorder) hands over the last rows, waits for
 ///   the thread and returns its first error: when `finish` returns, the files
-///   are complete and in place, as without the thread. A Ctrl-C handler that
+///   are complete and in place, as without the thread (after a write error
+///   of one file the other may hold up to 4 × 64 rows more). A Ctrl-C handler that
 ///   sets a flag, stops the loop and calls `finish` (or lets the recorder
 ///   drop) therefore keeps every recorded row.
 ///
@@ -99,8 +103,18 @@ enum State {
 #[derive(Debug)]
 struct Writer {
     csv: CsvRecorder,
-    mcap: McapRecorder,
+    mcap: McapSink,
     row: FormattedRow,
+}
+
+/// Where the MCAP messages go.
+#[derive(Debug)]
+enum McapSink {
+    /// Encoded, compressed and written on the formatting thread.
+    Inline(McapRecorder),
+    /// Encoded on the formatting thread, compressed and written on a thread
+    /// of their own (the background mode).
+    Stage(McapStage),
 }
 
 impl Writer {
@@ -114,19 +128,31 @@ impl Writer {
     ) -> Result<(), RecordError> {
         self.row.format(t, values);
         let a = self.csv.write_formatted(channel, &self.row);
-        let b = self
-            .mcap
-            .write_formatted(channel, log_time, values, &self.row);
+        let b = match &mut self.mcap {
+            McapSink::Inline(m) => m.write_formatted(channel, log_time, values, &self.row),
+            McapSink::Stage(m) => m.push(channel, log_time, values, &self.row),
+        };
         a.and(b)
     }
 
     fn finish(&mut self) -> Result<(), RecordError> {
+        let mcap = match &mut self.mcap {
+            McapSink::Inline(m) => m,
+            McapSink::Stage(stage) => {
+                // The MCAP thread commits run.mcap (fsync, rename) while the
+                // CSV files are committed here.
+                let sent = stage.close();
+                let a = self.csv.finish();
+                let b = stage.join();
+                return a.and(sent).and(b);
+            }
+        };
         // The MCAP and the CSV files are committed (fsync, rename) concurrently:
         // the waits for the disk overlap instead of adding up.
         // The thread only borrows the cell, so if it cannot be started the MCAP
         // recorder is still here and is committed after the CSV files.
         let csv = &mut self.csv;
-        let mcap = std::sync::Mutex::new(&mut self.mcap);
+        let mcap = std::sync::Mutex::new(mcap);
         let finish_mcap = || match mcap.lock() {
             Ok(mut m) => m.finish(),
             Err(_) => Err(RecordError::State("the MCAP commit panicked")),
@@ -147,6 +173,138 @@ impl Writer {
             },
         )
     }
+}
+
+/// MCAP messages handed to the MCAP thread: `(channel, log_time, end)` with
+/// the JSON texts of all messages in one buffer (message k ends at `end`).
+#[derive(Debug, Default)]
+struct MessageBatch {
+    messages: Vec<(usize, u64, usize)>,
+    json: String,
+}
+
+/// The formatting thread's side of the MCAP thread: the rows' JSON messages
+/// are encoded here (reusing the CSV digits) and handed over in batches of
+/// [`BATCH_ROWS`], at most [`QUEUE_BATCHES`] in flight; the MCAP thread
+/// compresses and writes them (zstd is the largest single cost of a run's
+/// recording, so it runs beside the number formatting instead of after it).
+#[derive(Debug)]
+struct McapStage {
+    keys: JsonKeys,
+    tx: Option<SyncSender<MessageBatch>>,
+    /// Emptied batches coming back, reused to avoid allocating.
+    recycled: Receiver<MessageBatch>,
+    batch: MessageBatch,
+    handle: Option<JoinHandle<Result<(), RecordError>>>,
+}
+
+impl McapStage {
+    /// Moves the started recorder `mcap` to a thread of its own.
+    fn spawn(mcap: McapRecorder) -> Result<Self, RecordError> {
+        let keys = mcap.json_keys();
+        let (tx, rx) = std::sync::mpsc::sync_channel::<MessageBatch>(QUEUE_BATCHES);
+        let (back_tx, recycled) = std::sync::mpsc::channel::<MessageBatch>();
+        let handle = std::thread::Builder::new()
+            .name("paboc-mcap".into())
+            .spawn(move || run_mcap_stage(mcap, &rx, &back_tx))
+            .map_err(|e| RecordError::io("spawn MCAP thread", "", e))?;
+        Ok(Self {
+            keys,
+            tx: Some(tx),
+            recycled,
+            batch: MessageBatch::default(),
+            handle: Some(handle),
+        })
+    }
+
+    /// Encodes a formatted row as the channel's JSON message and queues it.
+    fn push(
+        &mut self,
+        channel: usize,
+        log_time: u64,
+        values: &[f64],
+        row: &FormattedRow,
+    ) -> Result<(), RecordError> {
+        self.keys.encode(channel, values, row, &mut self.batch.json);
+        let end = self.batch.json.len();
+        self.batch.messages.push((channel, log_time, end));
+        if self.batch.messages.len() >= BATCH_ROWS {
+            return self.send();
+        }
+        Ok(())
+    }
+
+    fn send(&mut self) -> Result<(), RecordError> {
+        if self.batch.messages.is_empty() {
+            return Ok(());
+        }
+        let Some(tx) = &self.tx else {
+            return Err(RecordError::State(
+                "CsvMcapRecorder::record after a write error",
+            ));
+        };
+        let fresh = self.recycled.try_recv().unwrap_or_default();
+        let full = std::mem::replace(&mut self.batch, fresh);
+        if tx.send(full).is_err() {
+            // The thread stopped on an error: report it.
+            return self.join();
+        }
+        Ok(())
+    }
+
+    /// Sends the last messages and closes the queue: the thread then
+    /// finishes the file.
+    fn close(&mut self) -> Result<(), RecordError> {
+        let sent = self.send();
+        self.tx = None;
+        sent
+    }
+
+    /// Closes the queue and waits for the thread, returning its result (its
+    /// first write error, or the result of finishing the file); later calls
+    /// return `Ok`.
+    fn join(&mut self) -> Result<(), RecordError> {
+        self.tx = None;
+        match self.handle.take() {
+            None => Ok(()),
+            Some(h) => h
+                .join()
+                .unwrap_or(Err(RecordError::State("the MCAP thread panicked"))),
+        }
+    }
+}
+
+impl Drop for McapStage {
+    fn drop(&mut self) {
+        // The file must be complete when the recorder is gone.
+        let _ = self.close();
+        let _ = self.join();
+    }
+}
+
+/// The MCAP thread: writes every message until the queue is closed, then
+/// finishes the file. On the first write error it finishes the file with
+/// the messages written so far and returns the error.
+fn run_mcap_stage(
+    mut mcap: McapRecorder,
+    rx: &Receiver<MessageBatch>,
+    back: &Sender<MessageBatch>,
+) -> Result<(), RecordError> {
+    while let Ok(mut batch) = rx.recv() {
+        let mut at = 0;
+        for &(channel, log_time, end) in &batch.messages {
+            if let Err(e) = mcap.write_json(channel, log_time, &batch.json.as_bytes()[at..end]) {
+                let _ = mcap.finish();
+                return Err(e);
+            }
+            at = end;
+        }
+        batch.messages.clear();
+        batch.json.clear();
+        // The sender may be gone already (finishing): nothing to reuse then.
+        let _ = back.send(batch);
+    }
+    mcap.finish()
 }
 
 /// Rows handed to the background thread: `(channel, t, log_time, values)`
@@ -176,7 +334,13 @@ struct Worker {
 }
 
 impl Worker {
-    fn spawn(mut writer: Box<Writer>) -> Result<Self, RecordError> {
+    fn spawn(writer: Box<Writer>) -> Result<Self, RecordError> {
+        let Writer { csv, mcap, row } = *writer;
+        let mcap = match mcap {
+            McapSink::Inline(m) => McapSink::Stage(McapStage::spawn(m)?),
+            stage @ McapSink::Stage(_) => stage,
+        };
+        let mut writer = Box::new(Writer { csv, mcap, row });
         let (tx, rx) = std::sync::mpsc::sync_channel::<Batch>(QUEUE_BATCHES);
         let (back_tx, recycled) = std::sync::mpsc::channel::<Batch>();
         let failed = Arc::new(AtomicBool::new(false));
@@ -307,7 +471,7 @@ impl CsvMcapRecorder {
             channels: Vec::new(),
             state: State::New(Box::new(Writer {
                 csv,
-                mcap,
+                mcap: McapSink::Inline(mcap),
                 row: FormattedRow::default(),
             })),
         }
@@ -327,8 +491,10 @@ impl CsvMcapRecorder {
     /// ignored after it.
     #[must_use]
     pub fn mcap_extras(mut self, extras: McapExtras) -> Self {
-        if let State::New(w) = &mut self.state {
-            w.mcap.extras = extras;
+        if let State::New(w) = &mut self.state
+            && let McapSink::Inline(m) = &mut w.mcap
+        {
+            m.extras = extras;
         }
         self
     }
@@ -361,7 +527,10 @@ impl Recorder for CsvMcapRecorder {
         // Both parts are started (and finish themselves when dropped) even
         // if one fails; the first error is returned.
         let a = w.csv.start(channels);
-        let b = w.mcap.start(channels);
+        let b = match &mut w.mcap {
+            McapSink::Inline(m) => m.start(channels),
+            McapSink::Stage(_) => Err(RecordError::State("CsvMcapRecorder::start called twice")),
+        };
         a.and(b)?;
         self.channels = channels.to_vec();
         self.state = if self.background {

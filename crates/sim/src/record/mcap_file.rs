@@ -179,6 +179,13 @@ impl McapRecorder {
         })
     }
 
+    /// The JSON key prefixes of every channel (after [`start`](Recorder::start)),
+    /// for encoding messages on another thread ([`JsonKeys::encode`], then
+    /// [`write_json`](Self::write_json)).
+    pub(crate) fn json_keys(&self) -> JsonKeys {
+        JsonKeys(self.keys.clone())
+    }
+
     /// Writes a row already formatted (`row` holds `t` and `values`, and was
     /// accepted by [`check`](Self::check), which gave `log_time`): the JSON
     /// message reuses the digits of `row`, with `null` for non-finite values.
@@ -189,20 +196,21 @@ impl McapRecorder {
         values: &[f64],
         row: &FormattedRow,
     ) -> Result<(), RecordError> {
-        debug_assert_eq!(row.len(), values.len() + 1);
-        self.json.clear();
-        let keys = &self.keys[channel];
-        self.json.push_str(&keys[0]);
-        self.json.push_str(row.field(0));
-        for (k, &v) in values.iter().enumerate() {
-            self.json.push_str(&keys[k + 1]);
-            if v.is_finite() {
-                self.json.push_str(row.field(k + 1));
-            } else {
-                self.json.push_str("null");
-            }
-        }
-        self.json.push('}');
+        let mut json = std::mem::take(&mut self.json);
+        json.clear();
+        encode_json(&self.keys[channel], values, row, &mut json);
+        let res = self.write_json(channel, log_time, json.as_bytes());
+        self.json = json;
+        res
+    }
+
+    /// Writes one message of `channel`, its JSON text already encoded.
+    pub(crate) fn write_json(
+        &mut self,
+        channel: usize,
+        log_time: u64,
+        json: &[u8],
+    ) -> Result<(), RecordError> {
         let header = mcap::records::MessageHeader {
             channel_id: self.ids[channel],
             sequence: self.sequence[channel],
@@ -213,7 +221,7 @@ impl McapRecorder {
         let Some(w) = self.writer.as_mut() else {
             return Err(RecordError::State("McapRecorder::record before start"));
         };
-        let res = w.write_to_known_channel(&header, self.json.as_bytes());
+        let res = w.write_to_known_channel(&header, json);
         res.map_err(|e| self.mcap_err(e))
     }
 
@@ -222,6 +230,42 @@ impl McapRecorder {
             path: self.path.clone(),
             source,
         }
+    }
+}
+
+/// Appends the JSON message of a formatted row to `out`: key prefixes
+/// `keys` (`{"t":`, then `,"<column>":` per column), the digits of `row`,
+/// `null` for non-finite values, a closing brace.
+fn encode_json(keys: &[String], values: &[f64], row: &FormattedRow, out: &mut String) {
+    debug_assert_eq!(row.len(), values.len() + 1);
+    out.push_str(&keys[0]);
+    out.push_str(row.field(0));
+    for (k, &v) in values.iter().enumerate() {
+        out.push_str(&keys[k + 1]);
+        if v.is_finite() {
+            out.push_str(row.field(k + 1));
+        } else {
+            out.push_str("null");
+        }
+    }
+    out.push('}');
+}
+
+/// The JSON key prefixes of a started [`McapRecorder`]'s channels.
+#[derive(Debug, Clone)]
+pub(crate) struct JsonKeys(Vec<Vec<String>>);
+
+impl JsonKeys {
+    /// Appends the JSON message of a formatted row of `channel` to `out`
+    /// (what [`McapRecorder::write_formatted`] writes).
+    pub(crate) fn encode(
+        &self,
+        channel: usize,
+        values: &[f64],
+        row: &FormattedRow,
+        out: &mut String,
+    ) {
+        encode_json(&self.0[channel], values, row, out);
     }
 }
 
