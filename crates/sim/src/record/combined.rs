@@ -111,7 +111,7 @@ struct Writer {
 #[derive(Debug)]
 enum McapSink {
     /// Encoded, compressed and written on the formatting thread.
-    Inline(McapRecorder),
+    Inline(Box<McapRecorder>),
     /// Encoded on the formatting thread, compressed and written on a thread
     /// of their own (the background mode).
     Stage(McapStage),
@@ -337,7 +337,7 @@ impl Worker {
     fn spawn(writer: Box<Writer>) -> Result<Self, RecordError> {
         let Writer { csv, mcap, row } = *writer;
         let mcap = match mcap {
-            McapSink::Inline(m) => McapSink::Stage(McapStage::spawn(m)?),
+            McapSink::Inline(m) => McapSink::Stage(McapStage::spawn(*m)?),
             stage @ McapSink::Stage(_) => stage,
         };
         let mut writer = Box::new(Writer { csv, mcap, row });
@@ -471,7 +471,7 @@ impl CsvMcapRecorder {
             channels: Vec::new(),
             state: State::New(Box::new(Writer {
                 csv,
-                mcap: McapSink::Inline(mcap),
+                mcap: McapSink::Inline(Box::new(mcap)),
                 row: FormattedRow::default(),
             })),
         }
