@@ -390,7 +390,8 @@ fn load(path: Option<&Path>, set: &[Override]) -> Result<Scenario, Failure> {
     .map_err(invalid)
 }
 
-/// Records the overrides in `dir/summary.json` (`"overrides": ["KEY=VALUE", ..]`).
+/// Records the overrides in `dir/summary.json` (`"overrides": ["KEY=VALUE", ..]`),
+/// rewriting it atomically.
 fn record_overrides(dir: &Path, set: &[Override]) -> Result<(), Failure> {
     let path = dir.join("summary.json");
     let Ok(text) = std::fs::read_to_string(&path) else {
@@ -404,9 +405,9 @@ fn record_overrides(dir: &Path, set: &[Override]) -> Result<(), Failure> {
             .collect();
         map.insert("overrides".into(), list.into());
     }
-    let out = serde_json::to_string_pretty(&v).map_err(invalid)?;
-    std::fs::write(&path, out + "\n")
-        .map_err(|e| invalid(anyhow::anyhow!("{}: {e}", path.display())))
+    // Atomically (temporary sibling, fsync, rename): a full disk or a crash
+    // leaves the previous summary.json whole, never a truncated one.
+    paboc_sim::record::write_json_atomic(&path, &v).map_err(invalid)
 }
 
 /// The designs of every follower; a design that fails is a failed check (exit code 1).
