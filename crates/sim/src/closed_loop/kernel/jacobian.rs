@@ -43,6 +43,8 @@ pub(crate) struct JacScratch {
     du_dr: Vec<f64>,
     dr_dx: Vec<f64>,
     dr_dz: Vec<f64>,
+    /// e^{−ϑⱼ} per follower (with a follower mask), computed once per call.
+    decay: Vec<f64>,
 }
 
 fn ensure(v: &mut Vec<f64>, len: usize) {
@@ -104,10 +106,17 @@ impl Kernel {
                 None => x,
             }
         };
+        if fw.is_some() {
+            ensure(&mut sc.decay, self.n);
+            for (j, d) in sc.decay[..self.n].iter_mut().enumerate() {
+                *d = (-y[self.theta + j]).exp();
+            }
+        }
+        let decay = &sc.decay;
         let foll_sent = |j: usize, a: usize| -> f64 {
             let z = y[self.zeta + j * l + a];
             match fw {
-                Some(wp) => gf * (z + wp[a] * (-y[self.theta + j]).exp()),
+                Some(wp) => gf * (z + wp[a] * decay[j]),
                 None => z,
             }
         };
@@ -159,7 +168,7 @@ impl Kernel {
                     jac.add(th, zj + a, q2 * aij * gf * xi[a]);
                 }
                 if let Some(wp) = fw {
-                    let d = -gf * (-y[self.theta + j]).exp();
+                    let d = -gf * decay[j];
                     let mut acc = 0.0;
                     for a in 0..l {
                         jac.add(zo + a, self.theta + j, c * aij * d * wp[a]);
