@@ -32,8 +32,20 @@ fn check_predicts_the_horizon_and_the_run_stops_there() {
     );
 
     let dir = std::env::temp_dir().join(format!("paboc-precision-{}", std::process::id()));
+    // `--min-speed 0`: the stall stop compares simulated with wall time; past
+    // ≈ 60 s the literal compensator slides (mean step ≈ 8e-6 s), and a debug
+    // build on a loaded machine fell below the default floor (span/600) at
+    // t = 61.2 s, before the horizon this test is about.
     let o = paboc()
-        .args(["run", "--t-end", "70", "--no-figures", "--out"])
+        .args([
+            "run",
+            "--t-end",
+            "70",
+            "--no-figures",
+            "--min-speed",
+            "0",
+            "--out",
+        ])
         .arg(&dir)
         .output()
         .expect("runs");
