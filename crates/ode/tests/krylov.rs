@@ -8,8 +8,8 @@ use std::ops::ControlFlow;
 
 use paboc_numeric::SplitMix64;
 use paboc_ode::{
-    DenseLu, IluGmres, Jacobian, LinearSolver, Method, OdeSystem, Options, RosenbrockScheme,
-    Solver, SparseLu, SparsityPattern,
+    DenseLu, IluGmres, Jacobian, LinearSolver, Method, OdeSystem, Options, Outcome,
+    RosenbrockScheme, Solver, SparseLu, SparsityPattern,
 };
 
 fn random_pattern(n: usize, per_row: usize, seed: u64, diag: bool) -> SparsityPattern {
@@ -184,24 +184,18 @@ impl OdeSystem for Chain {
     }
 }
 
-#[test]
-fn rosenbrock_with_gmres_matches_sparse_lu() {
+/// `Chain::new(800)` from y₀ = sin(0.05 i) to `t_end` with `method` (rtol 1e-7, atol 1e-10),
+/// once with `IluGmres` and once with the sparse LU: the two solutions, the largest
+/// |y| of the direct one and the largest difference between them.
+fn gmres_vs_sparse_lu(method: Method, t_end: f64) -> (Outcome<std::convert::Infallible>, f64, f64) {
     let n = 800;
     let opts = Options::builder().rtol(1e-7).atol(1e-10).build().unwrap();
     let y0: Vec<f64> = (0..n).map(|i| (i as f64 * 0.05).sin()).collect();
-    let m = Method::Rosenbrock(RosenbrockScheme::Ros34pw2);
-    let mut krylov = Solver::with_linear_solver(m, n, &opts, IluGmres::new()).unwrap();
-    let mut direct = Solver::with_linear_solver(m, n, &opts, SparseLu::new()).unwrap();
-    let a = krylov
-        .run(&mut Chain::new(n), 0.0, 0.05, &y0, |_, _| {
-            ControlFlow::Continue(())
-        })
-        .unwrap();
-    let b = direct
-        .run(&mut Chain::new(n), 0.0, 0.05, &y0, |_, _| {
-            ControlFlow::Continue(())
-        })
-        .unwrap();
+    let mut krylov = Solver::with_linear_solver(method, n, &opts, IluGmres::new()).unwrap();
+    let mut direct = Solver::with_linear_solver(method, n, &opts, SparseLu::new()).unwrap();
+    let go = |_: f64, _: &[f64]| ControlFlow::Continue(());
+    let a = krylov.run(&mut Chain::new(n), 0.0, t_end, &y0, go).unwrap();
+    let b = direct.run(&mut Chain::new(n), 0.0, t_end, &y0, go).unwrap();
     assert!(a.status.is_completed() && b.status.is_completed());
     let scale = b.y.iter().fold(0.0_f64, |m, v| m.max(v.abs()));
     let d =
@@ -209,6 +203,12 @@ fn rosenbrock_with_gmres_matches_sparse_lu() {
             .zip(&b.y)
             .map(|(x, y)| (x - y).abs())
             .fold(0.0, f64::max);
+    (a, scale, d)
+}
+
+#[test]
+fn rosenbrock_with_gmres_matches_sparse_lu() {
+    let (_, scale, d) = gmres_vs_sparse_lu(Method::Rosenbrock(RosenbrockScheme::Ros34pw2), 0.05);
     // Both runs carry errors of order rtol·|y|; their difference is bounded by that.
     assert!(
         d <= 1e-6 * scale.max(1e-12),
@@ -327,29 +327,8 @@ fn inexact_solve_meets_its_weighted_residual_bound() {
 /// the sparse direct LU to the integrator's tolerance.
 #[test]
 fn bdf_with_inexact_gmres_matches_sparse_lu() {
-    let n = 800;
-    let opts = Options::builder().rtol(1e-7).atol(1e-10).build().unwrap();
-    let y0: Vec<f64> = (0..n).map(|i| (i as f64 * 0.05).sin()).collect();
-    let mut krylov = Solver::with_linear_solver(Method::Bdf, n, &opts, IluGmres::new()).unwrap();
-    let mut direct = Solver::with_linear_solver(Method::Bdf, n, &opts, SparseLu::new()).unwrap();
-    let a = krylov
-        .run(&mut Chain::new(n), 0.0, 0.003, &y0, |_, _| {
-            ControlFlow::Continue(())
-        })
-        .unwrap();
-    let b = direct
-        .run(&mut Chain::new(n), 0.0, 0.003, &y0, |_, _| {
-            ControlFlow::Continue(())
-        })
-        .unwrap();
-    assert!(a.status.is_completed() && b.status.is_completed());
+    let (a, scale, d) = gmres_vs_sparse_lu(Method::Bdf, 0.003);
     assert!(a.stats.linear_iterations > 0 && a.stats.linear_failures == 0);
-    let scale = b.y.iter().fold(0.0_f64, |m, v| m.max(v.abs()));
-    let d =
-        a.y.iter()
-            .zip(&b.y)
-            .map(|(x, y)| (x - y).abs())
-            .fold(0.0, f64::max);
     // At t = 0.003 the states are still O(0.1) (decay rate 1000): both runs carry
     // errors of order rtol·|y| + atol, and so does their difference.
     assert!(scale > 0.01, "scale {scale:e}");
