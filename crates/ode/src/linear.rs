@@ -555,8 +555,8 @@ impl LinearSolver for AutoLu {
 
     fn solve_in_place_to(&self, rhs: &mut [f64], weights: &[f64], tol: f64) {
         match self {
-            Self::Dense(l) => l.solve_in_place(rhs),
-            Self::Sparse(l) => l.solve_in_place(rhs),
+            Self::Dense(l) => l.solve_in_place_to(rhs, weights, tol),
+            Self::Sparse(l) => l.solve_in_place_to(rhs, weights, tol),
             Self::Gmres(l) => l.solve_in_place_to(rhs, weights, tol),
         }
     }

@@ -171,57 +171,53 @@ pub fn graph_report(scenario: &Scenario) -> AssumptionReport {
         },
     });
     let n = g.n_followers();
-    let lemma2 = "Lemma 2, corrected (ΣΦ̄ = L̄ + ΣḠ_r nonsingular M-matrix, (ΣΦ̄)⁻¹ ≥ 0)";
     let (mut m_matrix, mut m_matrix_certificate) = (None, None);
-    if n <= SPECTRAL_CHECK_MAX {
+    // (holds, detail) of the corrected Lemma 2 in each regime; a failure lists its reasons.
+    let from_failures = |fails: Vec<String>, holds: String| {
+        if fails.is_empty() {
+            (true, holds)
+        } else {
+            (false, fails.join("; "))
+        }
+    };
+    let (holds, detail) = if n <= SPECTRAL_CHECK_MAX {
         let rep = g.m_matrix_report();
-        let fails = rep.failures();
-        items.push(CheckItem {
-            name: lemma2.into(),
-            agent: None,
-            holds: fails.is_empty(),
-            detail: if fails.is_empty() {
-                "holds".into()
-            } else {
-                fails.join("; ")
-            },
-        });
+        let verdict = from_failures(rep.failures(), "holds".into());
         m_matrix = Some(rep);
+        verdict
     } else if n <= NUMERIC_CHECK_MAX {
         let cert = g.m_matrix_certificate();
-        let fails = cert.failures();
-        items.push(CheckItem {
-            name: lemma2.into(),
-            agent: None,
-            holds: fails.is_empty(),
-            detail: if fails.is_empty() {
-                format!(
-                    "holds, certified by sparse LU for N > {SPECTRAL_CHECK_MAX}: x = (ΣΦ̄)⁻¹·1 has \
-                     min xᵢ = {} > 0 and ‖ΣΦ̄x − 1‖_∞ = {} ≤ 1/2 (no dense spectra)",
-                    sci(cert.sum.min_x.unwrap_or(f64::NAN)),
-                    sci(cert.sum.residual.unwrap_or(f64::NAN))
-                )
-            } else {
-                fails.join("; ")
-            },
-        });
+        let verdict = from_failures(
+            cert.failures(),
+            format!(
+                "holds, certified by sparse LU for N > {SPECTRAL_CHECK_MAX}: x = (ΣΦ̄)⁻¹·1 has \
+                 min xᵢ = {} > 0 and ‖ΣΦ̄x − 1‖_∞ = {} ≤ 1/2 (no dense spectra)",
+                sci(cert.sum.min_x.unwrap_or(f64::NAN)),
+                sci(cert.sum.residual.unwrap_or(f64::NAN))
+            ),
+        );
         m_matrix_certificate = Some(cert);
+        verdict
     } else {
         // The numerical analyses are skipped: decided by theorem from the
         // combinatorial check above instead.
-        items.push(CheckItem {
-            name: lemma2.into(),
-            agent: None,
-            holds: reach.holds(),
-            detail: format!(
+        (
+            reach.holds(),
+            format!(
                 "{}, decided combinatorially for N > {NUMERIC_CHECK_MAX}: ΣΦ̄ is a Z-matrix \
                  with non-negative row sums (Σ_r |g_ir|), a nonsingular M-matrix iff every \
                  follower is reachable from a pinned follower, i.e. Assumption 1 (weakly \
                  chained diagonal dominance); the per-leader analysis is skipped",
                 by_reach(&reach)
             ),
-        });
-    }
+        )
+    };
+    items.push(CheckItem {
+        name: "Lemma 2, corrected (ΣΦ̄ = L̄ + ΣḠ_r nonsingular M-matrix, (ΣΦ̄)⁻¹ ≥ 0)".into(),
+        agent: None,
+        holds,
+        detail,
+    });
     let weights_result = if n <= NUMERIC_CHECK_MAX {
         // Dense LU up to paboc_graph::SPARSE_LEMMA_MIN followers, sparse LU above.
         let weights_result = g.containment_weights();
