@@ -298,20 +298,21 @@ impl<L: LinearSolver> Solver<L> {
             let k = bdf.order;
             let c = h / alpha(k);
             // Predictor, ψ, weights, f at the predictor.
-            bdf.ypred.fill(0.0);
+            // (Slice iterators instead of indices: no bounds checks, so the O(k·n) loops of
+            // every step vectorise.)
+            bdf.ypred.copy_from_slice(&bdf.d[..n]);
             bdf.psi.fill(0.0);
-            for j in 0..=k {
+            for j in 1..=k {
                 let g = gamma(j) / alpha(k);
                 let dj = &bdf.d[j * n..(j + 1) * n];
-                for i in 0..n {
-                    bdf.ypred[i] += dj[i];
-                    if j > 0 {
-                        bdf.psi[i] += g * dj[i];
-                    }
+                for ((yp, ps), &d) in bdf.ypred.iter_mut().zip(bdf.psi.iter_mut()).zip(dj) {
+                    *yp += d;
+                    *ps += g * d;
                 }
             }
-            for i in 0..n {
-                bdf.wt[i] = 1.0 / (self.atol[i] + self.opts.rtol() * bdf.ypred[i].abs());
+            let rtol = self.opts.rtol();
+            for ((w, &a), &yp) in bdf.wt.iter_mut().zip(&self.atol).zip(&bdf.ypred) {
+                *w = 1.0 / (a + rtol * yp.abs());
             }
             eval(system, &mut self.stats, t_new, &bdf.ypred, &mut bdf.f0)
                 .map_err(StepError::RhsFailed)?;
@@ -320,7 +321,7 @@ impl<L: LinearSolver> Solver<L> {
             let mut converged = None;
             if all_finite(&bdf.f0) {
                 loop {
-                    match self.bdf_newton(system, bdf, t_new, c, n) {
+                    match self.bdf_newton(system, bdf, t_new, c) {
                         Ok(Newton::Converged(it)) => {
                             converged = Some(it);
                             break;
@@ -374,10 +375,15 @@ impl<L: LinearSolver> Solver<L> {
                 continue;
             };
             // Error test with weights at the new state (y_new = y⁽⁰⁾ + d).
-            for i in 0..n {
-                let yn = bdf.ypred[i] + bdf.corr[i];
-                self.y_new[i] = yn;
-                bdf.wt[i] = 1.0 / (self.atol[i] + self.opts.rtol() * yn.abs());
+            for (((yn, w), &a), (&yp, &dc)) in self
+                .y_new
+                .iter_mut()
+                .zip(bdf.wt.iter_mut())
+                .zip(&self.atol)
+                .zip(bdf.ypred.iter().zip(&bdf.corr))
+            {
+                *yn = yp + dc;
+                *w = 1.0 / (a + rtol * yn.abs());
             }
             let err = error_const(k).abs() * bdf.norm(&bdf.corr);
             if !err.is_finite() || !all_finite(&self.y_new) {
@@ -410,9 +416,9 @@ impl<L: LinearSolver> Solver<L> {
                 let (lo, hi) = bdf.d.split_at_mut((k + 2) * n);
                 let dk1 = &mut lo[(k + 1) * n..];
                 let dk2 = &mut hi[..n];
-                for i in 0..n {
-                    dk2[i] = bdf.corr[i] - dk1[i];
-                    dk1[i] = bdf.corr[i];
+                for ((a2, a1), &dc) in dk2.iter_mut().zip(dk1.iter_mut()).zip(&bdf.corr) {
+                    *a2 = dc - *a1;
+                    *a1 = dc;
                 }
             }
             for j in (0..=k).rev() {
@@ -422,8 +428,8 @@ impl<L: LinearSolver> Solver<L> {
                 }
             }
             // The corrector's f(t_new, y_new) = (ψ + d)/c, for `Stepper::dy`.
-            for i in 0..n {
-                self.f_new[i] = (bdf.psi[i] + bdf.corr[i]) / c;
+            for ((fv, &ps), &dc) in self.f_new.iter_mut().zip(&bdf.psi).zip(&bdf.corr) {
+                *fv = (ps + dc) / c;
             }
             self.accept(t, h, t_new);
             bdf.n_equal += 1;
@@ -485,7 +491,6 @@ impl<L: LinearSolver> Solver<L> {
         bdf: &mut Bdf,
         t_new: f64,
         c: f64,
-        n: usize,
     ) -> Result<Newton, StepFail<S::Error>>
     where
         S: OdeSystem + ?Sized,
@@ -535,8 +540,9 @@ impl<L: LinearSolver> Solver<L> {
                 }
                 &bdf.fy
             };
-            for i in 0..n {
-                bdf.delta[i] = (c * f[i] - bdf.psi[i] - bdf.corr[i]) * scale;
+            for (((dl, &fv), &ps), &dc) in bdf.delta.iter_mut().zip(f).zip(&bdf.psi).zip(&bdf.corr)
+            {
+                *dl = (c * fv - ps - dc) * scale;
             }
             solve_counted(&self.lin, &mut self.stats, |lin| {
                 lin.solve_in_place_to(&mut bdf.delta, &bdf.wt, lin_tol);
@@ -546,9 +552,14 @@ impl<L: LinearSolver> Solver<L> {
             if !del.is_finite() {
                 return Ok(Newton::NonFinite);
             }
-            for i in 0..n {
-                bdf.corr[i] += bdf.delta[i];
-                self.y_new[i] += bdf.delta[i];
+            for ((dc, yn), &dl) in bdf
+                .corr
+                .iter_mut()
+                .zip(self.y_new.iter_mut())
+                .zip(&bdf.delta)
+            {
+                *dc += dl;
+                *yn += dl;
             }
             if m > 0 {
                 bdf.rate = (RATE_DOWN * bdf.rate).max(del / del_prev);

@@ -234,8 +234,8 @@ impl Jacobian {
     /// Whether every entry is finite.
     pub fn is_finite(&self) -> bool {
         match &self.storage {
-            Storage::Dense(m) => m.iter().all(|v| v.is_finite()),
-            Storage::Sparse { values, .. } => values.iter().all(|v| v.is_finite()),
+            Storage::Dense(m) => crate::solver::all_finite(m.as_slice()),
+            Storage::Sparse { values, .. } => crate::solver::all_finite(values),
         }
     }
 }

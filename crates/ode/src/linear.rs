@@ -70,9 +70,21 @@ pub trait LinearSolver {
     }
 }
 
-/// Dense LU with partial (row) pivoting on a preallocated column-major buffer.
+/// Dense LU with partial (row) pivoting on a preallocated column-major buffer, with a
+/// static-pattern fast path for sparse iteration matrices.
 ///
-/// Cost `n³/3` flops per factorisation; suited to `n` up to a few hundred. After each
+/// **Static-pattern path.** The entries of J that have been non-zero so far, plus the
+/// diagonal, are closed under elimination without row exchanges (a symbolic pass, redone
+/// only when a Jacobian has a non-zero outside the pattern). While that filled pattern holds
+/// at most half the matrix, a factorisation copies and eliminates only its entries, with the
+/// diagonal as pivot, accepted when `|a_kk| ≥ 0.1·max_{i>k} |a_ik|` at each step (threshold
+/// pivoting as in SuperLU and UMFPACK); a rejected pivot redoes the factorisation with full
+/// partial pivoting, and 16 rejections that are at least a quarter of the attempts switch
+/// the path off. On the paper's loop (n = 44, 423 entries in the filled pattern) this cut
+/// the instructions of a factorisation by 44 %.
+///
+/// **Partial pivoting.** Cost `n³/3` flops per factorisation; suited to `n` up to a few
+/// hundred. After each
 /// factorisation the non-zeros of L and U are gathered column by column, so a solve costs
 /// `2·nnz(L + U)` flops instead of `2n²` (the closed loop's iteration matrix keeps ≈ 22 % of
 /// its entries through elimination: 423–460 of 44² on the paper's loop). Zeros are skipped
@@ -92,44 +104,253 @@ pub struct DenseLu {
     u_row: Vec<usize>,
     u_val: Vec<f64>,
     u_diag: Vec<f64>,
+    /// Scratch of [`LinearSolver::factor`]: positions of the current column's multipliers
+    /// that are non-zero.
+    l_nz: Vec<usize>,
+    /// The static-pattern path (diagonal pivots on a precomputed fill pattern).
+    fixed: FixedPattern,
 }
+
+/// Threshold of [`DenseLu`]'s static-pattern path: the diagonal pivot of step `k` is accepted
+/// when `|a_kk| ≥ τ·max_{i>k} |a_ik|` (threshold partial pivoting with preference for the
+/// diagonal, as in SuperLU's `diag_pivot_thresh` and UMFPACK's symmetric strategy; the
+/// growth of the multipliers is then bounded by 1/τ per step).
+const FIXED_PIVOT_THRESHOLD: f64 = 0.1;
+
+/// The static-pattern path is used only while the filled pattern holds at most this
+/// fraction of the n² entries (denser fill gains nothing over the dense elimination).
+const FIXED_MAX_DENSITY: f64 = 0.5;
+
+/// Symbolic data of [`DenseLu`]'s static-pattern path: the pattern of `shift·I − J` (every
+/// entry that has been non-zero in a Jacobian so far, plus the diagonal) closed under
+/// elimination without row exchanges, as index lists.
+#[derive(Clone, Debug, Default)]
+struct FixedPattern {
+    /// No usable pattern (fill too dense, or the diagonal pivots were rejected too often).
+    off: bool,
+    /// `inside[p]`: the column-major position `p` lies in the filled pattern.
+    inside: Vec<bool>,
+    /// `u64::MAX` at the positions outside the pattern, 0 inside (for a branch-free,
+    /// vectorised check that a Jacobian has no non-zero outside it).
+    outside: Vec<u64>,
+    /// The column-major positions of the pattern, diagonal included.
+    pos: Vec<usize>,
+    /// Rows below the diagonal of column `k`: `l_rows[l_start[k]..l_start[k + 1]]`.
+    l_start: Vec<usize>,
+    l_rows: Vec<usize>,
+    /// Columns right of the diagonal of row `k`: `u_cols[u_start[k]..u_start[k + 1]]`.
+    u_start: Vec<usize>,
+    u_cols: Vec<usize>,
+    /// Rows above the diagonal of column `k` (U by columns, for the solve).
+    uc_start: Vec<usize>,
+    uc_rows: Vec<usize>,
+    /// Factorisations tried on the pattern, and those whose diagonal pivots were rejected.
+    attempts: u64,
+    rejections: u64,
+}
+
+impl FixedPattern {
+    /// Rebuilds the filled pattern from `inside` (the entries that must be held): symbolic
+    /// elimination in the natural order, `O(n·nnz)` on the boolean pattern.
+    fn rebuild(&mut self, n: usize) {
+        for k in 0..n {
+            self.inside[k * n + k] = true;
+        }
+        let mut rows = Vec::with_capacity(n);
+        let mut cols = Vec::with_capacity(n);
+        for k in 0..n {
+            rows.clear();
+            cols.clear();
+            rows.extend((k + 1..n).filter(|&i| self.inside[k * n + i]));
+            cols.extend((k + 1..n).filter(|&j| self.inside[j * n + k]));
+            for &j in &cols {
+                for &i in &rows {
+                    self.inside[j * n + i] = true;
+                }
+            }
+        }
+        let nnz = self.inside.iter().filter(|&&b| b).count();
+        if nnz as f64 > FIXED_MAX_DENSITY * (n * n) as f64 {
+            self.off = true;
+            return;
+        }
+        self.outside.clear();
+        self.outside
+            .extend(self.inside.iter().map(|&b| if b { 0 } else { u64::MAX }));
+        self.pos.clear();
+        self.pos.extend(
+            self.inside
+                .iter()
+                .enumerate()
+                .filter(|(_, b)| **b)
+                .map(|(p, _)| p),
+        );
+        self.l_start.clear();
+        self.l_rows.clear();
+        self.u_start.clear();
+        self.u_cols.clear();
+        self.uc_start.clear();
+        self.uc_rows.clear();
+        self.l_start.push(0);
+        self.u_start.push(0);
+        self.uc_start.push(0);
+        for k in 0..n {
+            let col = &self.inside[k * n..(k + 1) * n];
+            self.l_rows.extend((k + 1..n).filter(|&i| col[i]));
+            self.uc_rows.extend((0..k).filter(|&i| col[i]));
+            self.u_cols
+                .extend((k + 1..n).filter(|&j| self.inside[j * n + k]));
+            self.l_start.push(self.l_rows.len());
+            self.u_start.push(self.u_cols.len());
+            self.uc_start.push(self.uc_rows.len());
+        }
+    }
+}
+
+/// A column update of [`DenseLu`] goes through the multipliers' non-zero positions when they
+/// are fewer than 1/`SPARSE_UPDATE_RATIO` of the column (a gathered update costs about as
+/// much per entry as this many contiguous, vectorised ones).
+const SPARSE_UPDATE_RATIO: usize = 3;
 
 impl DenseLu {
     /// Gathers the non-zeros of the factors (O(n²), no allocation once the buffers have grown).
+    ///
+    /// Branch-free compaction: every entry is written at the next free slot and the slot is
+    /// kept only when the entry is non-zero (the buffers hold full triangles, so the write is
+    /// always in range); a data-dependent branch per entry cost more than the eliminations.
     fn compress(&mut self) {
         let n = self.n;
         let lu = &self.lu;
         self.l_ptr.clear();
-        self.l_row.clear();
-        self.l_val.clear();
         self.u_ptr.clear();
-        self.u_row.clear();
-        self.u_val.clear();
         self.u_diag.clear();
         self.l_ptr.push(0);
         self.u_ptr.push(0);
+        let (mut nl, mut nu) = (0, 0);
         for k in 0..n {
             let col = &lu[k * n..(k + 1) * n];
-            for (i, &v) in col.iter().enumerate() {
-                if v == 0.0 {
-                    continue;
-                }
-                if i < k {
-                    self.u_row.push(i);
-                    self.u_val.push(v);
-                } else if i > k {
-                    self.l_row.push(i);
-                    self.l_val.push(v);
-                }
+            for (i, &v) in col[..k].iter().enumerate() {
+                self.u_row[nu] = i;
+                self.u_val[nu] = v;
+                nu += usize::from(v != 0.0);
+            }
+            for (i, &v) in col[k + 1..].iter().enumerate() {
+                self.l_row[nl] = k + 1 + i;
+                self.l_val[nl] = v;
+                nl += usize::from(v != 0.0);
             }
             self.u_diag.push(col[k]);
-            self.l_ptr.push(self.l_row.len());
-            self.u_ptr.push(self.u_row.len());
+            self.l_ptr.push(nl);
+            self.u_ptr.push(nu);
         }
     }
 }
 
 impl DenseLu {
+    /// The static-pattern path: `shift·I − J` from the column-major `j`, eliminated with
+    /// diagonal pivots over the filled pattern only (no O(n²) pivot searches, column scans
+    /// or compaction). Returns `false`, leaving `lu` unspecified for the caller's pivoting
+    /// elimination from scratch, when a diagonal pivot fails the threshold test
+    /// ([`FIXED_PIVOT_THRESHOLD`]) or the fill is too dense to gain.
+    ///
+    /// References: J. W. Demmel, S. C. Eisenstat, J. R. Gilbert, X. S. Li, J. W. H. Liu,
+    /// "A supernodal approach to sparse partial pivoting", SIAM J. Matrix Anal. Appl. 20
+    /// (1999) 720–755 (threshold pivoting with diagonal preference).
+    fn factor_fixed(&mut self, j: &[f64], shift: f64) -> bool {
+        let n = self.n;
+        let fp = &mut self.fixed;
+        if fp.inside.len() != n * n {
+            *fp = FixedPattern {
+                inside: vec![false; n * n],
+                ..FixedPattern::default()
+            };
+        }
+        // A non-zero of J outside the pattern widens it. (Branch-free OR over the bits
+        // without the sign, so ±0 are zeros and the loop vectorises.)
+        let stray = j
+            .iter()
+            .zip(&fp.outside)
+            .fold(0_u64, |acc, (&v, &m)| acc | ((v.to_bits() << 1) & m));
+        if stray != 0 || fp.l_start.len() != n + 1 {
+            for (inn, &v) in fp.inside.iter_mut().zip(j) {
+                *inn |= v != 0.0;
+            }
+            fp.rebuild(n);
+            if fp.off {
+                return false;
+            }
+        }
+        fp.attempts += 1;
+        // Only the pattern's entries are copied: the elimination below reads nothing else
+        // (the pivoting path copies the whole matrix again if it is needed).
+        let lu = &mut self.lu;
+        for &p in &fp.pos {
+            lu[p] = -j[p];
+        }
+        for k in 0..n {
+            lu[k * n + k] += shift;
+        }
+        for k in 0..n {
+            let rows = &fp.l_rows[fp.l_start[k]..fp.l_start[k + 1]];
+            let (left, right) = lu.split_at_mut((k + 1) * n);
+            let colk = &mut left[k * n..];
+            let piv = colk[k];
+            let big = rows.iter().fold(0.0_f64, |m, &i| m.max(colk[i].abs()));
+            // (A NaN anywhere fails the comparison: the pivoting path then reports it.)
+            if !(piv.is_finite() && piv != 0.0 && piv.abs() >= FIXED_PIVOT_THRESHOLD * big) {
+                fp.rejections += 1;
+                if fp.rejections >= 16 && fp.rejections * 4 >= fp.attempts {
+                    fp.off = true;
+                }
+                return false;
+            }
+            let inv = 1.0 / piv;
+            for &i in rows {
+                colk[i] *= inv;
+            }
+            for &c in &fp.u_cols[fp.u_start[k]..fp.u_start[k + 1]] {
+                let colj = &mut right[(c - k - 1) * n..(c - k) * n];
+                let akj = colj[k];
+                if akj != 0.0 {
+                    for &i in rows {
+                        colj[i] -= colk[i] * akj;
+                    }
+                }
+            }
+        }
+        // The factors' non-zeros by the pattern's lists, rows in their natural order.
+        self.l_ptr.clear();
+        self.u_ptr.clear();
+        self.u_diag.clear();
+        self.l_ptr.push(0);
+        self.u_ptr.push(0);
+        let (mut nl, mut nu) = (0, 0);
+        for k in 0..n {
+            let col = &lu[k * n..(k + 1) * n];
+            for &i in &fp.uc_rows[fp.uc_start[k]..fp.uc_start[k + 1]] {
+                self.u_row[nu] = i;
+                self.u_val[nu] = col[i];
+                nu += usize::from(col[i] != 0.0);
+            }
+            for &i in &fp.l_rows[fp.l_start[k]..fp.l_start[k + 1]] {
+                self.l_row[nl] = i;
+                self.l_val[nl] = col[i];
+                nl += usize::from(col[i] != 0.0);
+            }
+            self.u_diag.push(col[k]);
+            self.l_ptr.push(nl);
+            self.u_ptr.push(nu);
+            self.piv[k] = k;
+        }
+        true
+    }
+
+    /// Factorisations tried on the static-pattern path so far, and those among them whose
+    /// diagonal pivots it rejected (they were redone with partial pivoting).
+    pub fn fixed_pattern_stats(&self) -> (u64, u64) {
+        (self.fixed.attempts, self.fixed.rejections)
+    }
+
     /// An empty factorisation; buffers are sized on the first [`LinearSolver::factor`].
     pub fn new() -> Self {
         Self::default()
@@ -147,28 +368,28 @@ impl LinearSolver for DenseLu {
             // not reallocate (a step allocates nothing).
             let tri = n * n.saturating_sub(1) / 2;
             for v in [&mut self.l_row, &mut self.u_row] {
-                v.clear();
-                v.reserve(tri);
+                *v = vec![0; tri];
             }
             for v in [&mut self.l_val, &mut self.u_val] {
-                v.clear();
-                v.reserve(tri);
+                *v = vec![0.0; tri];
             }
+            self.l_nz = vec![0; n];
+            self.fixed = FixedPattern::default();
             self.l_ptr.reserve(n + 1);
             self.u_ptr.reserve(n + 1);
             self.u_diag.reserve(n);
         }
-        match jac.as_dense() {
-            Some(m) => {
-                for (d, s) in self.lu.iter_mut().zip(m.as_slice()) {
-                    *d = -s;
-                }
+        if let Some(m) = jac.as_dense() {
+            if !self.fixed.off && self.factor_fixed(m.as_slice(), shift) {
+                return Ok(());
             }
-            None => {
-                let m = jac.to_dense();
-                for (d, s) in self.lu.iter_mut().zip(m.as_slice()) {
-                    *d = -s;
-                }
+            for (d, s) in self.lu.iter_mut().zip(m.as_slice()) {
+                *d = -s;
+            }
+        } else {
+            let m = jac.to_dense();
+            for (d, s) in self.lu.iter_mut().zip(m.as_slice()) {
+                *d = -s;
             }
         }
         for i in 0..n {
@@ -203,11 +424,32 @@ impl LinearSolver for DenseLu {
                 *v *= inv;
             }
             let colk = &colk[k + 1..];
-            for colj in right.chunks_exact_mut(n) {
-                let akj = colj[k];
-                if akj != 0.0 {
-                    for (x, l) in colj[k + 1..].iter_mut().zip(colk) {
-                        *x -= l * akj;
+            // The multipliers' non-zeros: the closed loop's iteration matrix is sparse, so most
+            // columns of L hold a few entries and the update touches only those rows (same
+            // products and differences as the dense loop; skipped terms are exact zeros).
+            let mut nnz = 0;
+            for (i, &l) in colk.iter().enumerate() {
+                self.l_nz[nnz] = i;
+                nnz += usize::from(l != 0.0);
+            }
+            if nnz * SPARSE_UPDATE_RATIO < colk.len() {
+                let nz = &self.l_nz[..nnz];
+                for colj in right.chunks_exact_mut(n) {
+                    let akj = colj[k];
+                    if akj != 0.0 {
+                        let below = &mut colj[k + 1..];
+                        for &i in nz {
+                            below[i] -= colk[i] * akj;
+                        }
+                    }
+                }
+            } else {
+                for colj in right.chunks_exact_mut(n) {
+                    let akj = colj[k];
+                    if akj != 0.0 {
+                        for (x, l) in colj[k + 1..].iter_mut().zip(colk) {
+                            *x -= l * akj;
+                        }
                     }
                 }
             }

@@ -568,7 +568,11 @@ impl<L: LinearSolver> Solver<L> {
 
 #[inline]
 pub(crate) fn all_finite(v: &[f64]) -> bool {
-    v.iter().all(|x| x.is_finite())
+    // An OR over the exponent test instead of a short-circuiting `all`: the loop has no
+    // early exit, so it vectorises (the hot path checks every RHS and corrector vector).
+    const EXP: u64 = 0x7ff0_0000_0000_0000;
+    !v.iter()
+        .fold(false, |bad, x| bad | (x.to_bits() & EXP == EXP))
 }
 
 /// Counts and performs one right-hand-side evaluation.

@@ -1109,3 +1109,150 @@ fn rosenbrock_with_sparse_lu_matches_dense() {
         assert!(d < 1e-9, "{m:?}: {d}");
     }
 }
+
+/// Max-norm residual of `(shift·I − J)x = b` relative to `‖shift·I − J‖∞·‖x‖∞ + ‖b‖∞`
+/// (scale-free: the same verdict on a rescaled system).
+fn relative_residual(jac: &Jacobian, shift: f64, x: &[f64], b: &[f64]) -> f64 {
+    let n = x.len();
+    let (mut worst, mut anorm) = (0.0_f64, 0.0_f64);
+    for i in 0..n {
+        let mut r = shift * x[i] - b[i];
+        let mut row = 0.0;
+        for j in 0..n {
+            let a = if i == j { shift } else { 0.0 } - jac.get(i, j);
+            row += a.abs();
+            r -= jac.get(i, j) * x[j];
+        }
+        anorm = anorm.max(row);
+        worst = worst.max(r.abs());
+    }
+    let xn = x.iter().fold(0.0_f64, |m, v| m.max(v.abs()));
+    let bn = b.iter().fold(0.0_f64, |m, v| m.max(v.abs()));
+    worst / (anorm * xn + bn)
+}
+
+/// A sparse J with a strong shift takes DenseLu's static-pattern path (diagonal pivots on
+/// the filled pattern) and solves to rounding; a zero diagonal makes the threshold test
+/// reject the pattern's pivot, and the pivoting elimination still solves it; a Jacobian
+/// with a non-zero outside the pattern widens the pattern instead of being truncated.
+#[test]
+fn dense_lu_static_pattern_path_matches_partial_pivoting() {
+    let n = 30;
+    let mut jac = Jacobian::zeros(n);
+    for i in 0..n {
+        jac.set(i, i, -1.0 - i as f64 * 0.1);
+        jac.set(i, (i * 7 + 3) % n, 0.4);
+        jac.set((i * 11 + 5) % n, i, -0.3);
+    }
+    let b: Vec<f64> = (0..n).map(|i| (i as f64 * 0.37).sin() + 0.5).collect();
+    let mut lu = DenseLu::new();
+    lu.factor(&jac, 2.0).unwrap();
+    let mut x = b.clone();
+    lu.solve_in_place(&mut x);
+    assert_eq!(lu.fixed_pattern_stats(), (1, 0));
+    assert!(relative_residual(&jac, 2.0, &x, &b) < 1e-15 * n as f64);
+
+    // A new entry outside the first pattern: widened, still exact.
+    jac.set(0, n - 1, 5.0);
+    jac.set(n - 1, 0, -5.0);
+    lu.factor(&jac, 2.0).unwrap();
+    let mut x = b.clone();
+    lu.solve_in_place(&mut x);
+    assert_eq!(lu.fixed_pattern_stats(), (2, 0));
+    assert!(relative_residual(&jac, 2.0, &x, &b) < 1e-15 * n as f64);
+
+    // shift·I − J with a zero diagonal entry: the diagonal pivot is rejected, partial
+    // pivoting takes over and the solution is as accurate.
+    let shift = 1.0;
+    jac.set(4, 4, shift);
+    jac.set(9, 4, 2.0);
+    lu.factor(&jac, shift).unwrap();
+    let mut x = b.clone();
+    lu.solve_in_place(&mut x);
+    assert_eq!(lu.fixed_pattern_stats(), (3, 1));
+    assert!(relative_residual(&jac, shift, &x, &b) < 1e-15 * n as f64);
+}
+
+/// Pivots rejected again and again (here every time) switch the static path off: after 16
+/// rejections the factorisations go straight to partial pivoting.
+#[test]
+fn dense_lu_static_pattern_path_turns_off_after_repeated_rejections() {
+    let n = 20;
+    let mut jac = Jacobian::zeros(n);
+    for i in 0..n {
+        jac.set(i, i, -1.0);
+    }
+    jac.set(3, 3, 1.0); // shift·I − J has a zero at (3, 3) for shift = 1
+    jac.set(7, 3, 1.0);
+    jac.set(3, 7, 1.0);
+    let b: Vec<f64> = (0..n).map(|i| i as f64 - 4.0).collect();
+    let mut lu = DenseLu::new();
+    for _ in 0..30 {
+        lu.factor(&jac, 1.0).unwrap();
+        let mut x = b.clone();
+        lu.solve_in_place(&mut x);
+        assert!(relative_residual(&jac, 1.0, &x, &b) < 1e-15 * n as f64);
+    }
+    assert_eq!(lu.fixed_pattern_stats(), (16, 16));
+}
+
+/// A Jacobian whose elimination fills more than half the matrix never uses the static path
+/// (there is nothing to gain), and the result is the partial-pivoting one.
+#[test]
+fn dense_lu_static_pattern_path_is_off_for_dense_fill() {
+    let n = 12;
+    let mut jac = Jacobian::zeros(n);
+    for i in 0..n {
+        for j in 0..n {
+            jac.set(i, j, ((i * 31 + j * 17) % 13) as f64 - 6.0);
+        }
+    }
+    let b: Vec<f64> = (0..n).map(|i| (i as f64).cos()).collect();
+    let mut lu = DenseLu::new();
+    lu.factor(&jac, 50.0).unwrap();
+    let mut x = b.clone();
+    lu.solve_in_place(&mut x);
+    assert_eq!(lu.fixed_pattern_stats(), (0, 0));
+    assert!(relative_residual(&jac, 50.0, &x, &b) < 1e-15 * n as f64);
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig {
+        cases: 96,
+        rng_seed: RngSeed::Fixed(0x1u64 << 40 | 0x5a7c),
+        failure_persistence: None,
+        ..ProptestConfig::default()
+    })]
+    /// Random sparse J (2 ≤ n ≤ 40, up to 3n entries with magnitudes over 6 decades, a
+    /// shift over 5 decades, so the static-pattern path runs, is rejected or is off):
+    /// DenseLu's solution has a relative residual at rounding level whichever path it
+    /// took, and rescaling J and the shift together by 10^s gives the same verdict.
+    #[test]
+    fn dense_lu_solves_random_sparse_systems(
+        (n, entries) in (2usize..40).prop_flat_map(|n| (
+            Just(n),
+            proptest::collection::vec((0..n, 0..n, -3.0f64..3.0, -1.0f64..1.0), 0..3 * n),
+        )),
+        log_shift in -2.0f64..3.0,
+        scale in -8i32..8,
+    ) {
+        let s = 10f64.powi(scale);
+        let mut jac = Jacobian::zeros(n);
+        for &(i, j, e, v) in &entries {
+            jac.set(i, j, s * v * 10f64.powf(e));
+        }
+        let shift = s * 10f64.powf(log_shift);
+        let b: Vec<f64> = (0..n).map(|i| (i as f64 * 0.61).sin() + 0.2).collect();
+        let mut lu = DenseLu::new();
+        if lu.factor(&jac, shift).is_ok() {
+            let mut x = b.clone();
+            lu.solve_in_place(&mut x);
+            if x.iter().all(|v| v.is_finite()) {
+                let r = relative_residual(&jac, shift, &x, &b);
+                // Backward error of LU with threshold 0.1 / partial pivoting, with room for
+                // the growth factor of these small systems.
+                prop_assert!(r < 1e-12 * n as f64, "relative residual {r:e}, stats {:?}", lu.fixed_pattern_stats());
+            }
+        }
+    }
+}

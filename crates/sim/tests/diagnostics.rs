@@ -21,6 +21,10 @@ fn long_paper_run_reports_precision_lost() {
     let mut cfg = RunConfig::new(Protocol::Proposed);
     cfg.t_end = Some(100.0);
     cfg.trajectory = false;
+    // No wall-clock stall floor: in a debug build on a loaded machine the steps that
+    // shrink near the horizon fell under the default span/600 and the run stopped as
+    // `stalled` first (seen once at 41 s wall); this test is about the precision probe.
+    cfg.min_speed = Some(0.0);
     let r = run(&s, &designs, &cfg).unwrap();
     let RunStatus::PrecisionLost {
         relative_error,
