@@ -47,9 +47,9 @@ def bench_system(n):
 def main():
     if os.environ.get("OPENBLAS_NUM_THREADS") != "1":
         print("warning: set OPENBLAS_NUM_THREADS=1 for a one-thread comparison", file=sys.stderr)
-    for n in [2, 10, 50, 200]:
+    for n in [2, 10, 50, 100, 200]:
         a, b, q, u = bench_system(n)
-        repeats = {2: 2000, 10: 1000, 50: 100, 200: 15}[n]
+        repeats = {2: 2000, 10: 1000, 50: 100, 100: 40, 200: 15}[n]
         sl.solve_continuous_are(a, b, q, u)  # warm-up
         times = []
         for _ in range(repeats):

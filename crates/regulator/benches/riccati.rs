@@ -1,4 +1,4 @@
-//! Criterion bench of `solve_care` for n = 2, 10, 50, 200 on the systems that
+//! Criterion bench of `solve_care` for n = 2, 10, 50, 100, 200 on the systems that
 //! bench/scipy/time_care.py times with SciPy (same generator: SplitMix64 seeded
 //! with 0x5EED0000 + n, doubles ((z >> 11)·2⁻⁵³)·2 − 1, A then B row by row,
 //! m = max(1, n/4), Q = Iₙ, U = Iₘ).
@@ -35,7 +35,7 @@ fn bench_system(n: usize) -> (DMatrix<f64>, DMatrix<f64>, DMatrix<f64>, DMatrix<
 
 fn bench(c: &mut Criterion) {
     let mut group = c.benchmark_group("solve_care");
-    for n in [2usize, 10, 50, 200] {
+    for n in [2usize, 10, 50, 100, 200] {
         let (a, b, q, u) = bench_system(n);
         let sol = solve_care(&a, &b, &q, &u).expect("bench system is stabilizable");
         eprintln!(

@@ -2,7 +2,7 @@
 //! AᵀP + PA + Q − PBU⁻¹BᵀP = 0.
 
 use faer::linalg::solvers::DenseSolveCore;
-use nalgebra::{DMatrix, Schur};
+use nalgebra::{Complex, DMatrix, Schur};
 use serde::Serialize;
 
 use crate::RegulatorError;
@@ -28,8 +28,8 @@ pub const ACCEPT_RESIDUAL: f64 = 1e-8;
 /// ([`RegulatorError::IllConditioned`] above it): G = BU⁻¹Bᵀ would carry less
 /// than about four significant digits.
 pub const MAX_WEIGHT_CONDITION: f64 = 1e12;
-/// A Hamiltonian eigenvalue μ with |Re μ| ≤ `AXIS_RTOL` · ‖H_bal‖_F is on the
-/// imaginary axis: no stabilizing solution exists
+/// A Hamiltonian eigenvalue μ with |Re μ| ≤ `AXIS_RTOL` · (|μ| + 1000 ε ‖H_bal‖_F)
+/// is on the imaginary axis: no stabilizing solution exists
 /// ([`RegulatorError::HamiltonianAxisEigenvalue`]).
 pub const AXIS_RTOL: f64 = 1e-10;
 /// When the sign iteration or the verification of its result fails and the
@@ -372,8 +372,15 @@ fn lyapunov(a: &DMatrix<f64>, f: &DMatrix<f64>) -> Result<(DMatrix<f64>, f64), R
 /// 3. scaling: Q/σ and σG with σ the power of two nearest √(‖Q‖_F/‖G‖_F),
 ///    then the symplectic balancing diag(D, D⁻¹) of H (Benner 2001, as SciPy);
 ///    all factors powers of two;
-/// 4. eigenvalues of the balanced H: one with |Re μ| ≤ [`AXIS_RTOL`] ·
-///    ‖H_bal‖_F is reported ([`RegulatorError::HamiltonianAxisEigenvalue`]);
+/// 4. no eigenvalue μ of the balanced H on the imaginary axis: one with
+///    |Re μ| ≤ [`AXIS_RTOL`] · (|μ| + 1000 ε ‖H_bal‖_F) is reported
+///    ([`RegulatorError::HamiltonianAxisEigenvalue`]). The test is decided after
+///    steps 5–7: a verified stabilizing P certifies eig(H) = eig(A − GP) ∪
+///    −eig(A − GP), so when every closed-loop eigenvalue keeps a relative real
+///    part above [`AXIS_SUSPECT_RTOL`] it passes without the 2n × 2n eigenvalue
+///    problem; otherwise, and whenever steps 5–7 fail, the eigenvalues of
+///    H_bal are computed and tested first, so a failure is reported as if the
+///    test had come before the solve;
 /// 5. scaled matrix sign function of the balanced H (Byers 1987), P from the
 ///    least-squares (QR) solve of [Z₁₂; Z₂₂ + I] P = −[Z₁₁ + I; Z₂₁] (SLICOT
 ///    SB02RD/SB02PD), undone scaling;
@@ -459,21 +466,25 @@ pub fn solve_care(
         }
     }
     let hnorm = h.norm();
-    let axis = eigenvalues_desc(&h)
-        .into_iter()
-        .map(|mu| {
-            (
-                mu,
-                if hnorm > 0.0 {
-                    mu.re.abs() / (mu.norm() + 1e3 * f64::EPSILON * hnorm)
-                } else {
-                    0.0
-                },
-            )
-        })
-        .min_by(|x, y| x.1.total_cmp(&y.1));
-    let axis_error = |tolerance: f64| {
-        axis.and_then(|(mu, rel)| {
+    // |Re μ| relative to |μ| (and to the rounding level of H_bal) of the
+    // eigenvalue of H_bal nearest the imaginary axis.
+    let relative_real_part = |mu: Complex<f64>| {
+        if hnorm > 0.0 {
+            mu.re.abs() / (mu.norm() + 1e3 * f64::EPSILON * hnorm)
+        } else {
+            0.0
+        }
+    };
+    // The eigenvalue of H_bal itself nearest the axis, with its relative real
+    // part: computed only where it can change the outcome (see below).
+    let nearest_axis = || {
+        eigenvalues_desc(&h)
+            .into_iter()
+            .map(|mu| (mu, relative_real_part(mu)))
+            .min_by(|x, y| x.1.total_cmp(&y.1))
+    };
+    let axis_error = |nearest: Option<(Complex<f64>, f64)>, tolerance: f64| {
+        nearest.and_then(|(mu, rel)| {
             (rel <= tolerance).then_some(RegulatorError::HamiltonianAxisEigenvalue {
                 re: mu.re,
                 im: mu.im,
@@ -482,12 +493,53 @@ pub fn solve_care(
             })
         })
     };
-    if let Some(e) = axis_error(AXIS_RTOL) {
-        return Err(e);
+    match stabilizing_solution(a, &w, &q, h.clone(), sigma, &d) {
+        Ok((sol, closed_loop)) => {
+            // A verified stabilizing P certifies the spectrum of H: with
+            // T = [[I, 0], [P, I]], T⁻¹HT = [[A − GP, −G], [−Res(P), −(A − GP)ᵀ]],
+            // so eig(H) = eig(A − GP) ∪ −eig(A − GP) up to the (accepted) residual,
+            // and H_bal is similar to H. When every closed-loop eigenvalue keeps a
+            // relative real part above AXIS_SUSPECT_RTOL no eigenvalue of H_bal can
+            // be within AXIS_RTOL of the axis, and H_bal's own eigenvalues (a
+            // 2n × 2n problem, the largest cost of the solve) are not needed.
+            let margin = closed_loop
+                .iter()
+                .map(|&mu| relative_real_part(mu))
+                .fold(f64::INFINITY, f64::min);
+            if margin > AXIS_SUSPECT_RTOL {
+                return Ok(sol);
+            }
+            match axis_error(nearest_axis(), AXIS_RTOL) {
+                Some(e) => Err(e),
+                None => Ok(sol),
+            }
+        }
+        // Exactly the order of the full test: an eigenvalue of H_bal within
+        // AXIS_RTOL of the axis is the error; otherwise a failure with a
+        // near-axis eigenvalue (AXIS_SUSPECT_RTOL) is blamed on it.
+        Err(e) => {
+            let nearest = nearest_axis();
+            Err(axis_error(nearest, AXIS_RTOL)
+                .or_else(|| axis_error(nearest, AXIS_SUSPECT_RTOL))
+                .unwrap_or(e))
+        }
     }
-    // A failure from here on with a near-axis eigenvalue is blamed on it.
-    let blame = |e: RegulatorError| axis_error(AXIS_SUSPECT_RTOL).unwrap_or(e);
-    let (z, sign_iterations) = matrix_sign(h).map_err(blame)?;
+}
+
+/// Steps 5–7 of [`solve_care`] on the balanced Hamiltonian `h` (scalings σ and
+/// D): the sign function, the subspace solve, Newton–Kleinman refinement and
+/// the verification of the closed loop, whose eigenvalues are returned with
+/// the solution.
+fn stabilizing_solution(
+    a: &DMatrix<f64>,
+    w: &DMatrix<f64>,
+    q: &DMatrix<f64>,
+    h: DMatrix<f64>,
+    sigma: f64,
+    d: &[f64],
+) -> Result<(CareSolution, Vec<Complex<f64>>), RegulatorError> {
+    let n = a.nrows();
+    let (z, sign_iterations) = matrix_sign(h)?;
 
     let mut lhs = DMatrix::<f64>::zeros(2 * n, n);
     lhs.view_mut((0, 0), (n, n))
@@ -507,33 +559,31 @@ pub fn solve_care(
     let r = qr.r();
     let ps = r
         .solve_upper_triangular(&qr.q().tr_mul(&rhs))
-        .ok_or_else(|| {
-            blame(RegulatorError::Singular {
-                what: "stable invariant subspace basis [Z12; Z22 + I]",
-                rcond: diag_rcond(&r),
-            })
+        .ok_or_else(|| RegulatorError::Singular {
+            what: "stable invariant subspace basis [Z12; Z22 + I]",
+            rcond: diag_rcond(&r),
         })?;
     // Undo the scalings: P = σ D P̂ D.
     let mut p = DMatrix::from_fn(n, n, |i, j| sigma * d[i] * ps[(i, j)] * d[j]);
     p = (&p + p.transpose()) * 0.5;
 
-    let (mut res, mut rel) = residual(a, &w, &q, &p);
+    let (mut res, mut rel) = residual(a, w, q, &p);
     let mut newton_iterations = 0;
     while rel > NEWTON_TARGET && newton_iterations < MAX_NEWTON_ITERATIONS {
-        let ak = a - w.tr_mul(&(&w * &p));
-        let (x, max_re) = lyapunov(&ak, &(-&res)).map_err(blame)?;
+        let ak = a - w.tr_mul(&(w * &p));
+        let (x, max_re) = lyapunov(&ak, &(-&res))?;
         // Rounding level: an iterate is stabilizing unless an eigenvalue is
         // within 100 ε ‖A_k‖ of the axis (a relative-to-spectral-radius test
         // would reject stiff loops such as eig = {−1e10, −1}).
         if max_re >= -100.0 * f64::EPSILON * ak.norm() {
-            return Err(blame(RegulatorError::NoConvergence {
+            return Err(RegulatorError::NoConvergence {
                 method: "Newton-Kleinman (iterate not stabilizing)",
                 iterations: newton_iterations,
                 residual: rel,
-            }));
+            });
         }
         let pn = &p + x;
-        let (resn, reln) = residual(a, &w, &q, &pn);
+        let (resn, reln) = residual(a, w, q, &pn);
         newton_iterations += 1;
         if reln.is_nan() || reln >= rel {
             break;
@@ -543,31 +593,33 @@ pub fn solve_care(
         rel = reln;
     }
     // The closed loop is verified for every n.
-    let acl = a - w.tr_mul(&(&w * &p));
+    let acl = a - w.tr_mul(&(w * &p));
     let ev = eigenvalues_desc(&acl);
     let worst = ev.first().copied().unwrap_or_default();
     if let Some(bad) = crate::checks::first_not_stable(&ev, acl.norm()) {
-        let worst = bad;
-        return Err(blame(RegulatorError::NotStabilizing {
+        return Err(RegulatorError::NotStabilizing {
             what: "A - BU^-1B^T P",
-            re: worst.re,
-            im: worst.im,
-        }));
+            re: bad.re,
+            im: bad.im,
+        });
     }
     if rel.is_nan() || rel > ACCEPT_RESIDUAL {
-        return Err(blame(RegulatorError::NoConvergence {
+        return Err(RegulatorError::NoConvergence {
             method: "Newton-Kleinman",
             iterations: newton_iterations,
             residual: rel,
-        }));
+        });
     }
-    Ok(CareSolution {
-        p,
-        residual: rel,
-        sign_iterations,
-        newton_iterations,
-        closed_loop_abscissa: worst.re,
-    })
+    Ok((
+        CareSolution {
+            p,
+            residual: rel,
+            sign_iterations,
+            newton_iterations,
+            closed_loop_abscissa: worst.re,
+        },
+        ev,
+    ))
 }
 
 #[cfg(test)]

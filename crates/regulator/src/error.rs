@@ -160,7 +160,7 @@ pub enum RegulatorError {
     /// The Hamiltonian matrix of the CARE has an eigenvalue on the imaginary
     /// axis: no stabilizing solution exists.
     #[error(
-        "no stabilizing Riccati solution: the Hamiltonian [[A, -BU^-1B^T], [-Q, -A^T]] has the eigenvalue {} on the imaginary axis (|Re| / ||H||_F = {} <= {})",
+        "no stabilizing Riccati solution: the Hamiltonian [[A, -BU^-1B^T], [-Q, -A^T]] has the eigenvalue {} on the imaginary axis (|Re| / (|mu| + 1000 eps ||H_bal||_F) = {} <= {})",
         sci_c(.re, .im), sci(*.relative_real_part), sci(*.tolerance)
     )]
     HamiltonianAxisEigenvalue {
@@ -168,7 +168,7 @@ pub enum RegulatorError {
         re: f64,
         /// Imaginary part of the eigenvalue.
         im: f64,
-        /// |Re μ| / ‖H‖_F (balanced H).
+        /// |Re μ| / (|μ| + 1000 ε ‖H_bal‖_F) (balanced H).
         relative_real_part: f64,
         /// The tolerance it was compared with.
         tolerance: f64,
