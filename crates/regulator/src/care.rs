@@ -124,10 +124,33 @@ pub(crate) fn eig_extremes(m: &DMatrix<f64>) -> (f64, Vec<f64>, f64) {
     )
 }
 
+/// Smallest and largest eigenvalue of a symmetric matrix, without
+/// eigenvectors (nalgebra below [`FAER_LU_THRESHOLD`], faer from it on); the
+/// witness of a failed test comes from [`eig_extremes`].
+pub(crate) fn eig_bounds(m: &DMatrix<f64>) -> (f64, f64) {
+    let n = m.nrows();
+    let ev: Vec<f64> = if n < FAER_LU_THRESHOLD {
+        m.clone().symmetric_eigenvalues().iter().copied().collect()
+    } else {
+        let mf = faer::MatRef::from_column_major_slice(m.as_slice(), n, n);
+        match mf.self_adjoint_eigenvalues(faer::Side::Lower) {
+            Ok(ev) => ev,
+            Err(_) => m.clone().symmetric_eigenvalues().iter().copied().collect(),
+        }
+    };
+    let min = ev
+        .iter()
+        .copied()
+        .fold(f64::INFINITY, |acc, v| if v < acc || v.is_nan() { v } else { acc });
+    let max = ev.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+    (min, max)
+}
+
 /// Checks that the symmetric U is positive definite and well conditioned.
 pub(crate) fn check_weight_u(u: &DMatrix<f64>) -> Result<(), RegulatorError> {
-    let (min, vec, max) = eig_extremes(u);
+    let (min, max) = eig_bounds(u);
     if min.is_nan() || min <= 0.0 {
+        let (min, vec, _) = eig_extremes(u);
         return Err(RegulatorError::NotPositiveDefinite {
             name: "U",
             min_eigenvalue: min,
@@ -194,36 +217,63 @@ fn diag_rcond(t: &DMatrix<f64>) -> f64 {
     }
 }
 
-/// Inverse and log|det| of a square matrix by LU with partial pivoting
-/// (nalgebra below [`FAER_LU_THRESHOLD`], faer from it on).
-fn inverse_logdet(z: &DMatrix<f64>) -> Option<(DMatrix<f64>, f64)> {
+/// log|det| from the diagonal of an LU factor; `None` for a zero or
+/// non-finite pivot.
+fn logdet_of(diag: impl Iterator<Item = f64>) -> Option<f64> {
+    let mut logdet = 0.0;
+    for d in diag {
+        let d = d.abs();
+        if d == 0.0 || !d.is_finite() {
+            return None;
+        }
+        logdet += d.ln();
+    }
+    Some(logdet)
+}
+
+/// Z ← Z/(2c) + c Z⁻¹/2 in place, column by column (`zinv(j)` is column j of
+/// Z⁻¹); returns ‖Z_new − Z‖_F / ‖Z_new‖_F.
+fn sign_step<'a>(z: &mut DMatrix<f64>, c: f64, zinv: impl Fn(usize) -> &'a [f64]) -> f64 {
     let nn = z.nrows();
+    let (a, b) = (0.5 / c, 0.5 * c);
+    let (mut diff2, mut norm2) = (0.0, 0.0);
+    for j in 0..nn {
+        let col = &mut z.as_mut_slice()[j * nn..(j + 1) * nn];
+        for (x, &y) in col.iter_mut().zip(zinv(j)) {
+            let new = *x * a + y * b;
+            diff2 += (new - *x) * (new - *x);
+            norm2 += new * new;
+            *x = new;
+        }
+    }
+    diff2.sqrt() / norm2.sqrt()
+}
+
+/// One step of the scaled sign iteration on Z (LU with partial pivoting:
+/// nalgebra below [`FAER_LU_THRESHOLD`], faer from it on); returns the relative
+/// step, `None` when Z is singular.
+fn sign_iteration(z: &mut DMatrix<f64>, scaling: bool) -> Option<f64> {
+    let nn = z.nrows();
+    let scale = |logdet: f64| {
+        if scaling {
+            (logdet / nn as f64).exp()
+        } else {
+            1.0
+        }
+    };
     if nn < FAER_LU_THRESHOLD {
         let lu = z.clone().lu();
         let u = lu.u();
-        let mut logdet = 0.0;
-        for i in 0..nn {
-            let d = u[(i, i)].abs();
-            if d == 0.0 || !d.is_finite() {
-                return None;
-            }
-            logdet += d.ln();
-        }
-        lu.try_inverse().map(|inv| (inv, logdet))
+        let c = scale(logdet_of((0..nn).map(|i| u[(i, i)]))?);
+        let inv = lu.try_inverse()?;
+        Some(sign_step(z, c, |j| &inv.as_slice()[j * nn..(j + 1) * nn]))
     } else {
         let zf = faer::MatRef::from_column_major_slice(z.as_slice(), nn, nn);
         let lu = zf.partial_piv_lu();
         let u = lu.U();
-        let mut logdet = 0.0;
-        for i in 0..nn {
-            let d = u[(i, i)].abs();
-            if d == 0.0 || !d.is_finite() {
-                return None;
-            }
-            logdet += d.ln();
-        }
+        let c = scale(logdet_of((0..nn).map(|i| u[(i, i)]))?);
         let inv = lu.inverse();
-        Some((DMatrix::from_fn(nn, nn, |i, j| inv[(i, j)]), logdet))
+        Some(sign_step(z, c, |j| inv.col_as_slice(j)))
     }
 }
 
@@ -231,20 +281,15 @@ fn inverse_logdet(z: &DMatrix<f64>) -> Option<(DMatrix<f64>, f64)> {
 /// determinant scaling): Z ← (Z/c + c Z⁻¹)/2, c = |det Z|^{1/N}, scaling
 /// switched off once the relative step is below 1e-2.
 fn matrix_sign(h: DMatrix<f64>) -> Result<(DMatrix<f64>, usize), RegulatorError> {
-    let nn = h.nrows() as f64;
     let mut z = h;
     let mut scaling = true;
     let mut prev = f64::INFINITY;
     let mut diff = f64::INFINITY;
     for k in 1..=MAX_SIGN_ITERATIONS {
-        let (zinv, logdet) = inverse_logdet(&z).ok_or(RegulatorError::Singular {
+        diff = sign_iteration(&mut z, scaling).ok_or(RegulatorError::Singular {
             what: "Hamiltonian matrix (eigenvalue on the imaginary axis) in the sign iteration",
             rcond: 0.0,
         })?;
-        let c = if scaling { (logdet / nn).exp() } else { 1.0 };
-        let znew = (&z * (0.5 / c)) + zinv * (0.5 * c);
-        diff = (&znew - &z).norm() / znew.norm();
-        z = znew;
         if !diff.is_finite() {
             break;
         }
@@ -267,11 +312,47 @@ fn matrix_sign(h: DMatrix<f64>) -> Result<(DMatrix<f64>, usize), RegulatorError>
     })
 }
 
+/// Least-squares solution of `lhs` X = `rhs` (lhs of full column rank) by
+/// Householder QR: nalgebra for fewer than [`FAER_LU_THRESHOLD`] rows, faer
+/// (blocked, without forming Q) from it on. `Err(rcond)` when R has a zero
+/// diagonal entry (rcond: [`diag_rcond`] of R).
+fn least_squares(lhs: &DMatrix<f64>, rhs: &DMatrix<f64>) -> Result<DMatrix<f64>, f64> {
+    let (rows, cols) = lhs.shape();
+    if rows < FAER_LU_THRESHOLD {
+        let qr = lhs.clone().qr();
+        let r = qr.r();
+        return r
+            .solve_upper_triangular(&qr.q().tr_mul(rhs))
+            .ok_or_else(|| diag_rcond(&r));
+    }
+    use faer::linalg::solvers::SolveLstsqCore;
+    let qr = faer::MatRef::from_column_major_slice(lhs.as_slice(), rows, cols).qr();
+    let r = qr.thin_R();
+    if (0..cols).any(|i| r[(i, i)] == 0.0) {
+        return Err(diag_rcond(&DMatrix::from_fn(cols, cols, |i, j| r[(i, j)])));
+    }
+    let mut x = faer::Mat::<f64>::from_fn(rows, rhs.ncols(), |i, j| rhs[(i, j)]);
+    qr.solve_lstsq_in_place_with_conj(faer::Conj::No, x.as_mut());
+    Ok(DMatrix::from_fn(cols, rhs.ncols(), |i, j| x[(i, j)]))
+}
+
 /// Bartels–Stewart solution of AᵀX + XA = F (F symmetric) via the real Schur
 /// form A = UTUᵀ. Returns X and the eigenvalues' largest real part of A.
 fn lyapunov(a: &DMatrix<f64>, f: &DMatrix<f64>) -> Result<(DMatrix<f64>, f64), RegulatorError> {
     let n = a.nrows();
-    let (u, t) = Schur::new(a.clone()).unpack();
+    // A bounded Schur iteration (nalgebra's unbounded one would not return on
+    // a non-finite iterate).
+    let not_converged = RegulatorError::NoConvergence {
+        method: "real Schur decomposition of A - BU^-1B^T P (Newton-Kleinman)",
+        iterations: 0,
+        residual: f64::NAN,
+    };
+    if a.iter().any(|x| !x.is_finite()) {
+        return Err(not_converged);
+    }
+    let (u, t) = Schur::try_new(a.clone(), f64::EPSILON, 1000 * n.max(1))
+        .ok_or(not_converged)?
+        .unpack();
     let ft = u.tr_mul(&(f * &u));
     // Diagonal blocks of the quasi-triangular T.
     let mut starts = Vec::with_capacity(n);
@@ -435,8 +516,8 @@ pub fn solve_care(
 ) -> Result<CareSolution, RegulatorError> {
     let (q, w) = prepare(a, b, q, u)?;
     let n = a.nrows();
-    let (min_eig, vec, _) = eig_extremes(&q);
-    if min_eig < -crate::SYMMETRY_RTOL * q.norm() {
+    if eig_bounds(&q).0 < -crate::SYMMETRY_RTOL * q.norm() {
+        let (min_eig, vec, _) = eig_extremes(&q);
         return Err(RegulatorError::NotPositiveSemidefinite {
             name: "Q",
             min_eigenvalue: min_eig,
@@ -555,14 +636,10 @@ fn stabilizing_solution(
         lhs[(n + i, i)] += 1.0;
         rhs[(i, i)] -= 1.0;
     }
-    let qr = lhs.qr();
-    let r = qr.r();
-    let ps = r
-        .solve_upper_triangular(&qr.q().tr_mul(&rhs))
-        .ok_or_else(|| RegulatorError::Singular {
-            what: "stable invariant subspace basis [Z12; Z22 + I]",
-            rcond: diag_rcond(&r),
-        })?;
+    let ps = least_squares(&lhs, &rhs).map_err(|rcond| RegulatorError::Singular {
+        what: "stable invariant subspace basis [Z12; Z22 + I]",
+        rcond,
+    })?;
     // Undo the scalings: P = σ D P̂ D.
     let mut p = DMatrix::from_fn(n, n, |i, j| sigma * d[i] * ps[(i, j)] * d[j]);
     p = (&p + p.transpose()) * 0.5;

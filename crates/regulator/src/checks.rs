@@ -352,6 +352,23 @@ impl LeftEigenvectors {
     }
 }
 
+/// A necessary condition for a Hurwitz A fails: the characteristic
+/// polynomial sⁿ + c₁sⁿ⁻¹ + c₂sⁿ⁻² + … of a Hurwitz matrix has every cᵢ > 0,
+/// and c₁ = −tr A, c₂ = ((tr A)² − tr A²)/2 (O(n²)). `true` means A has an
+/// eigenvalue with Re λ ≥ 0; `false` decides nothing. Only chooses the order
+/// of the computations in [`unstabilizable_mode`], never a verdict.
+fn surely_not_hurwitz(a: &DMatrix<f64>) -> bool {
+    let n = a.nrows();
+    let tr = a.trace();
+    let mut tr2 = 0.0;
+    for i in 0..n {
+        for j in 0..n {
+            tr2 += a[(i, j)] * a[(j, i)];
+        }
+    }
+    tr >= 0.0 || (n >= 2 && tr * tr - tr2 <= 0.0)
+}
+
 /// σ_min / σ_max of a complex matrix (0 for a zero matrix).
 fn relative_sigma_min(m: DMatrix<Complex<f64>>, k: usize) -> f64 {
     let mut sv: Vec<f64> = m.singular_values().iter().copied().collect();
@@ -377,12 +394,27 @@ fn unstabilizable_mode(a: &DMatrix<f64>, b: &DMatrix<f64>) -> Option<Mode> {
     let ab = similarity(a, &d);
     let bb = rows_div(b, &d);
     let anorm = ab.norm();
-    let ev = eigenvalues_desc(&ab);
+    // When A surely has an eigenvalue with Re λ ≥ 0 (a left eigenvector will
+    // be needed unless it is clustered), the one eigendecomposition gives the
+    // eigenvalues too; otherwise the eigenvalues alone come first and the
+    // eigenvectors only if a simple not-stable eigenvalue turns up.
+    let mut left: Option<Option<LeftEigenvectors>> = None;
+    let ev = if surely_not_hurwitz(&ab) {
+        let l = LeftEigenvectors::of(&ab);
+        let ev = l.as_ref().map(|l| {
+            let mut ev = l.values.clone();
+            ev.sort_by(|x, y| y.re.total_cmp(&x.re).then(y.im.total_cmp(&x.im)));
+            ev
+        });
+        left = Some(l);
+        ev.unwrap_or_else(|| eigenvalues_desc(&ab))
+    } else {
+        eigenvalues_desc(&ab)
+    };
     let eps_abs = 100.0 * f64::EPSILON * anorm;
     let radius = CLUSTER_RTOL * anorm;
     let bhat = columns_to(&bb, if anorm > 0.0 { anorm } else { 1.0 });
     let mut block_ev: Option<Vec<Complex<f64>>> = None;
-    let mut left: Option<Option<LeftEigenvectors>> = None;
     for (i, l) in ev.iter().enumerate() {
         if l.re < -(STABILITY_RTOL * l.norm()) - eps_abs {
             continue;
