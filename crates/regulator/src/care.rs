@@ -138,10 +138,10 @@ pub(crate) fn eig_bounds(m: &DMatrix<f64>) -> (f64, f64) {
             Err(_) => m.clone().symmetric_eigenvalues().iter().copied().collect(),
         }
     };
-    let min = ev
-        .iter()
-        .copied()
-        .fold(f64::INFINITY, |acc, v| if v < acc || v.is_nan() { v } else { acc });
+    let min = ev.iter().copied().fold(
+        f64::INFINITY,
+        |acc, v| if v < acc || v.is_nan() { v } else { acc },
+    );
     let max = ev.iter().copied().fold(f64::NEG_INFINITY, f64::max);
     (min, max)
 }
@@ -514,6 +514,19 @@ pub fn solve_care(
     q: &DMatrix<f64>,
     u: &DMatrix<f64>,
 ) -> Result<CareSolution, RegulatorError> {
+    solve_care_checked(a, b, q, u, false)
+}
+
+/// [`solve_care`]; `stabilizable_checked`: the caller has already passed
+/// (A, B) through [`check_stabilizable`] (the design does, before the
+/// regulator equations), which is then not repeated.
+pub(crate) fn solve_care_checked(
+    a: &DMatrix<f64>,
+    b: &DMatrix<f64>,
+    q: &DMatrix<f64>,
+    u: &DMatrix<f64>,
+    stabilizable_checked: bool,
+) -> Result<CareSolution, RegulatorError> {
     let (q, w) = prepare(a, b, q, u)?;
     let n = a.nrows();
     if eig_bounds(&q).0 < -crate::SYMMETRY_RTOL * q.norm() {
@@ -524,7 +537,9 @@ pub fn solve_care(
             eigenvector: vec,
         });
     }
-    check_stabilizable(a, b)?;
+    if !stabilizable_checked {
+        check_stabilizable(a, b)?;
+    }
 
     let g = w.tr_mul(&w);
     let (gn, qn) = (g.norm(), q.norm());

@@ -7,9 +7,7 @@ use crate::checks::{
     NearTransmissionZero, check_nonempty, check_shape, check_square, eigenvalues_desc,
 };
 use crate::scaling::{sci, sci_c};
-use crate::{
-    RegulatorError, check_detectable, check_stabilizable, solve_care, solve_regulator_equations,
-};
+use crate::{RegulatorError, check_detectable, check_stabilizable, solve_regulator_equations};
 
 /// A warning of the design: an assumption holds, but barely.
 #[derive(Debug, Clone, PartialEq, Serialize)]
@@ -143,7 +141,8 @@ pub fn design_follower(
     check_stabilizable(a, b)?;
     check_detectable(a, c)?;
     let reg = solve_regulator_equations(a, b, c, s, r)?;
-    let care = solve_care(a, b, q, u)?;
+    // (A, B) passed check_stabilizable above.
+    let care = crate::care::solve_care_checked(a, b, q, u, true)?;
     let usym = (u + u.transpose()) * 0.5;
     let chol = usym.clone().cholesky().ok_or_else(|| {
         let (min, vec, _) = crate::care::eig_extremes(&usym);
