@@ -105,6 +105,47 @@ fn hamiltonian_axis_eigenvalue_is_the_witness() {
     }
 }
 
+/// A lightly damped oscillator ẋ₁ = −d x₁ + x₂, ẋ₂ = −x₁ − d x₂ + u with Q = 0:
+/// P = 0 is the stabilizing solution, the closed loop is A itself (eigenvalues
+/// −d ± i) and the Hamiltonian's eigenvalues are ±(−d ± i), relative real part
+/// about d. The axis test is decided from the closed loop only when d exceeds
+/// AXIS_SUSPECT_RTOL; for smaller d the eigenvalues of H are computed, and
+/// only d ≤ AXIS_RTOL is on the axis.
+fn damped_oscillator(d: f64) -> Result<paboc_regulator::CareSolution, RegulatorError> {
+    let a = DMatrix::from_row_slice(2, 2, &[-d, 1.0, -1.0, -d]);
+    let b = DMatrix::from_column_slice(2, 1, &[0.0, 1.0]);
+    solve_care(&a, &b, &DMatrix::zeros(2, 2), &DMatrix::identity(1, 1))
+}
+
+#[test]
+fn lightly_damped_closed_loop_is_decided_by_the_hamiltonian() {
+    // d = 1e-3 (above AXIS_SUSPECT_RTOL) and d = 1e-8 (between the two
+    // tolerances): solved, P = 0, abscissa −d.
+    for d in [1e-3, 1e-8] {
+        let sol = damped_oscillator(d).unwrap_or_else(|e| panic!("d = {d}: {e}"));
+        assert!(sol.p.norm() <= 1e-9, "d = {d}: P = {}", sol.p);
+        assert!(
+            (sol.closed_loop_abscissa + d).abs() <= 1e-3 * d,
+            "d = {d}: abscissa {}",
+            sol.closed_loop_abscissa
+        );
+    }
+    // d = 1e-12 (below AXIS_RTOL): on the axis, whatever the solve does.
+    match damped_oscillator(1e-12) {
+        Err(RegulatorError::HamiltonianAxisEigenvalue {
+            re,
+            im,
+            relative_real_part,
+            tolerance,
+        }) => {
+            assert!(re.abs() <= 1e-9 && (im.abs() - 1.0).abs() <= 1e-9);
+            assert!(relative_real_part <= tolerance);
+            assert_eq!(tolerance, paboc_regulator::AXIS_RTOL);
+        }
+        other => panic!("expected HamiltonianAxisEigenvalue, got {other:?}"),
+    }
+}
+
 #[test]
 fn ill_conditioned_u_is_named() {
     let a = diag(&[-1.0, -2.0]);
