@@ -291,12 +291,14 @@ fn mode_measure(a: &DMatrix<f64>, b: &DMatrix<f64>, lambda: Complex<f64>) -> f64
 /// invariant under scaling and phase of w and under scaling of each column of B.
 fn measure_of(w: &[Complex<f64>], b: &DMatrix<f64>) -> f64 {
     let mut best = 0.0_f64;
+    // |w_k| once, not once per column of B.
+    let wabs: Vec<f64> = w.iter().map(|wi| wi.norm()).collect();
     for j in 0..b.ncols() {
         let mut dot = Complex::new(0.0, 0.0);
         let mut den = 0.0;
-        for (i, wi) in w.iter().enumerate() {
+        for (i, (wi, wa)) in w.iter().zip(&wabs).enumerate() {
             dot += wi.conj() * b[(i, j)];
-            den += wi.norm() * b[(i, j)].abs();
+            den += wa * b[(i, j)].abs();
         }
         if den > 0.0 {
             best = best.max(dot.norm() / den);
