@@ -37,6 +37,11 @@ pub const AXIS_RTOL: f64 = 1e-10;
 /// (e.g. a defective axis eigenvalue split by rounding), that eigenvalue is
 /// reported as the cause.
 pub const AXIS_SUSPECT_RTOL: f64 = 1e-6;
+/// Sign iterations after which, without convergence, the Hamiltonian's
+/// eigenvalues are tested for the imaginary axis before iterating on (the
+/// bench systems converge in 3–7; an axis eigenvalue would otherwise cost up to
+/// [`MAX_SIGN_ITERATIONS`] inversions before the test).
+pub const SIGN_SLOW_ITERATIONS: usize = 15;
 /// Order of the Hamiltonian (2n) from which the sign iteration uses faer's LU
 /// instead of nalgebra's (measured crossover, see docs/regulator.md).
 pub const FAER_LU_THRESHOLD: usize = 16;
@@ -280,12 +285,24 @@ fn sign_iteration(z: &mut DMatrix<f64>, scaling: bool) -> Option<f64> {
 /// Scaled Newton iteration for the matrix sign function (Byers 1987,
 /// determinant scaling): Z ← (Z/c + c Z⁻¹)/2, c = |det Z|^{1/N}, scaling
 /// switched off once the relative step is below 1e-2.
-fn matrix_sign(h: DMatrix<f64>) -> Result<(DMatrix<f64>, usize), RegulatorError> {
+///
+/// `slow`: called once if the iteration has not converged after
+/// [`SIGN_SLOW_ITERATIONS`] steps; an error it returns ends the iteration (an
+/// eigenvalue on the imaginary axis, which it cannot converge past).
+fn matrix_sign(
+    h: DMatrix<f64>,
+    slow: &dyn Fn() -> Option<RegulatorError>,
+) -> Result<(DMatrix<f64>, usize), RegulatorError> {
     let mut z = h;
     let mut scaling = true;
     let mut prev = f64::INFINITY;
     let mut diff = f64::INFINITY;
     for k in 1..=MAX_SIGN_ITERATIONS {
+        if k == SIGN_SLOW_ITERATIONS + 1
+            && let Some(e) = slow()
+        {
+            return Err(e);
+        }
         diff = sign_iteration(&mut z, scaling).ok_or(RegulatorError::Singular {
             what: "Hamiltonian matrix (eigenvalue on the imaginary axis) in the sign iteration",
             rcond: 0.0,
@@ -573,11 +590,14 @@ pub(crate) fn solve_care_checked(
     };
     // The eigenvalue of H_bal itself nearest the axis, with its relative real
     // part: computed only where it can change the outcome (see below).
+    let nearest_cell = std::cell::OnceCell::new();
     let nearest_axis = || {
-        eigenvalues_desc(&h)
-            .into_iter()
-            .map(|mu| (mu, relative_real_part(mu)))
-            .min_by(|x, y| x.1.total_cmp(&y.1))
+        *nearest_cell.get_or_init(|| {
+            eigenvalues_desc(&h)
+                .into_iter()
+                .map(|mu| (mu, relative_real_part(mu)))
+                .min_by(|x, y| x.1.total_cmp(&y.1))
+        })
     };
     let axis_error = |nearest: Option<(Complex<f64>, f64)>, tolerance: f64| {
         nearest.and_then(|(mu, rel)| {
@@ -589,7 +609,9 @@ pub(crate) fn solve_care_checked(
             })
         })
     };
-    match stabilizing_solution(a, &w, &q, h.clone(), sigma, &d) {
+    // A slowly converging sign iteration stops at an axis eigenvalue.
+    let slow = || axis_error(nearest_axis(), AXIS_RTOL);
+    match stabilizing_solution(a, &w, &q, h.clone(), sigma, &d, &slow) {
         Ok((sol, closed_loop)) => {
             // A verified stabilizing P certifies the spectrum of H: with
             // T = [[I, 0], [P, I]], T⁻¹HT = [[A − GP, −G], [−Res(P), −(A − GP)ᵀ]],
@@ -633,9 +655,10 @@ fn stabilizing_solution(
     h: DMatrix<f64>,
     sigma: f64,
     d: &[f64],
+    slow: &dyn Fn() -> Option<RegulatorError>,
 ) -> Result<(CareSolution, Vec<Complex<f64>>), RegulatorError> {
     let n = a.nrows();
-    let (z, sign_iterations) = matrix_sign(h)?;
+    let (z, sign_iterations) = matrix_sign(h, slow)?;
 
     let mut lhs = DMatrix::<f64>::zeros(2 * n, n);
     lhs.view_mut((0, 0), (n, n))
