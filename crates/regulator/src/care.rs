@@ -2,7 +2,7 @@
 //! AᵀP + PA + Q − PBU⁻¹BᵀP = 0.
 
 use faer::linalg::solvers::DenseSolveCore;
-use nalgebra::{DMatrix, Schur};
+use nalgebra::{Complex, DMatrix, Schur};
 use serde::Serialize;
 
 use crate::RegulatorError;
@@ -28,8 +28,8 @@ pub const ACCEPT_RESIDUAL: f64 = 1e-8;
 /// ([`RegulatorError::IllConditioned`] above it): G = BU⁻¹Bᵀ would carry less
 /// than about four significant digits.
 pub const MAX_WEIGHT_CONDITION: f64 = 1e12;
-/// A Hamiltonian eigenvalue μ with |Re μ| ≤ `AXIS_RTOL` · ‖H_bal‖_F is on the
-/// imaginary axis: no stabilizing solution exists
+/// A Hamiltonian eigenvalue μ with |Re μ| ≤ `AXIS_RTOL` · (|μ| + 1000 ε ‖H_bal‖_F)
+/// is on the imaginary axis: no stabilizing solution exists
 /// ([`RegulatorError::HamiltonianAxisEigenvalue`]).
 pub const AXIS_RTOL: f64 = 1e-10;
 /// When the sign iteration or the verification of its result fails and the
@@ -37,6 +37,11 @@ pub const AXIS_RTOL: f64 = 1e-10;
 /// (e.g. a defective axis eigenvalue split by rounding), that eigenvalue is
 /// reported as the cause.
 pub const AXIS_SUSPECT_RTOL: f64 = 1e-6;
+/// Sign iterations after which, without convergence, the Hamiltonian's
+/// eigenvalues are tested for the imaginary axis before iterating on (the
+/// bench systems converge in 3–7; an axis eigenvalue would otherwise cost up to
+/// [`MAX_SIGN_ITERATIONS`] inversions before the test).
+pub const SIGN_SLOW_ITERATIONS: usize = 15;
 /// Order of the Hamiltonian (2n) from which the sign iteration uses faer's LU
 /// instead of nalgebra's (measured crossover, see docs/regulator.md).
 pub const FAER_LU_THRESHOLD: usize = 16;
@@ -124,10 +129,33 @@ pub(crate) fn eig_extremes(m: &DMatrix<f64>) -> (f64, Vec<f64>, f64) {
     )
 }
 
+/// Smallest and largest eigenvalue of a symmetric matrix, without
+/// eigenvectors (nalgebra below [`FAER_LU_THRESHOLD`], faer from it on); the
+/// witness of a failed test comes from [`eig_extremes`].
+pub(crate) fn eig_bounds(m: &DMatrix<f64>) -> (f64, f64) {
+    let n = m.nrows();
+    let ev: Vec<f64> = if n < FAER_LU_THRESHOLD {
+        m.clone().symmetric_eigenvalues().iter().copied().collect()
+    } else {
+        let mf = faer::MatRef::from_column_major_slice(m.as_slice(), n, n);
+        match mf.self_adjoint_eigenvalues(faer::Side::Lower) {
+            Ok(ev) => ev,
+            Err(_) => m.clone().symmetric_eigenvalues().iter().copied().collect(),
+        }
+    };
+    let min = ev.iter().copied().fold(
+        f64::INFINITY,
+        |acc, v| if v < acc || v.is_nan() { v } else { acc },
+    );
+    let max = ev.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+    (min, max)
+}
+
 /// Checks that the symmetric U is positive definite and well conditioned.
 pub(crate) fn check_weight_u(u: &DMatrix<f64>) -> Result<(), RegulatorError> {
-    let (min, vec, max) = eig_extremes(u);
+    let (min, max) = eig_bounds(u);
     if min.is_nan() || min <= 0.0 {
+        let (min, vec, _) = eig_extremes(u);
         return Err(RegulatorError::NotPositiveDefinite {
             name: "U",
             min_eigenvalue: min,
@@ -194,57 +222,91 @@ fn diag_rcond(t: &DMatrix<f64>) -> f64 {
     }
 }
 
-/// Inverse and log|det| of a square matrix by LU with partial pivoting
-/// (nalgebra below [`FAER_LU_THRESHOLD`], faer from it on).
-fn inverse_logdet(z: &DMatrix<f64>) -> Option<(DMatrix<f64>, f64)> {
+/// log|det| from the diagonal of an LU factor; `None` for a zero or
+/// non-finite pivot.
+fn logdet_of(diag: impl Iterator<Item = f64>) -> Option<f64> {
+    let mut logdet = 0.0;
+    for d in diag {
+        let d = d.abs();
+        if d == 0.0 || !d.is_finite() {
+            return None;
+        }
+        logdet += d.ln();
+    }
+    Some(logdet)
+}
+
+/// Z ← Z/(2c) + c Z⁻¹/2 in place, column by column (`zinv(j)` is column j of
+/// Z⁻¹); returns ‖Z_new − Z‖_F / ‖Z_new‖_F.
+fn sign_step<'a>(z: &mut DMatrix<f64>, c: f64, zinv: impl Fn(usize) -> &'a [f64]) -> f64 {
     let nn = z.nrows();
+    let (a, b) = (0.5 / c, 0.5 * c);
+    let (mut diff2, mut norm2) = (0.0, 0.0);
+    for j in 0..nn {
+        let col = &mut z.as_mut_slice()[j * nn..(j + 1) * nn];
+        for (x, &y) in col.iter_mut().zip(zinv(j)) {
+            let new = *x * a + y * b;
+            diff2 += (new - *x) * (new - *x);
+            norm2 += new * new;
+            *x = new;
+        }
+    }
+    diff2.sqrt() / norm2.sqrt()
+}
+
+/// One step of the scaled sign iteration on Z (LU with partial pivoting:
+/// nalgebra below [`FAER_LU_THRESHOLD`], faer from it on); returns the relative
+/// step, `None` when Z is singular.
+fn sign_iteration(z: &mut DMatrix<f64>, scaling: bool) -> Option<f64> {
+    let nn = z.nrows();
+    let scale = |logdet: f64| {
+        if scaling {
+            (logdet / nn as f64).exp()
+        } else {
+            1.0
+        }
+    };
     if nn < FAER_LU_THRESHOLD {
         let lu = z.clone().lu();
         let u = lu.u();
-        let mut logdet = 0.0;
-        for i in 0..nn {
-            let d = u[(i, i)].abs();
-            if d == 0.0 || !d.is_finite() {
-                return None;
-            }
-            logdet += d.ln();
-        }
-        lu.try_inverse().map(|inv| (inv, logdet))
+        let c = scale(logdet_of((0..nn).map(|i| u[(i, i)]))?);
+        let inv = lu.try_inverse()?;
+        Some(sign_step(z, c, |j| &inv.as_slice()[j * nn..(j + 1) * nn]))
     } else {
         let zf = faer::MatRef::from_column_major_slice(z.as_slice(), nn, nn);
         let lu = zf.partial_piv_lu();
         let u = lu.U();
-        let mut logdet = 0.0;
-        for i in 0..nn {
-            let d = u[(i, i)].abs();
-            if d == 0.0 || !d.is_finite() {
-                return None;
-            }
-            logdet += d.ln();
-        }
+        let c = scale(logdet_of((0..nn).map(|i| u[(i, i)]))?);
         let inv = lu.inverse();
-        Some((DMatrix::from_fn(nn, nn, |i, j| inv[(i, j)]), logdet))
+        Some(sign_step(z, c, |j| inv.col_as_slice(j)))
     }
 }
 
 /// Scaled Newton iteration for the matrix sign function (Byers 1987,
 /// determinant scaling): Z ← (Z/c + c Z⁻¹)/2, c = |det Z|^{1/N}, scaling
 /// switched off once the relative step is below 1e-2.
-fn matrix_sign(h: DMatrix<f64>) -> Result<(DMatrix<f64>, usize), RegulatorError> {
-    let nn = h.nrows() as f64;
+///
+/// `slow`: called once if the iteration has not converged after
+/// [`SIGN_SLOW_ITERATIONS`] steps; an error it returns ends the iteration (an
+/// eigenvalue on the imaginary axis, which it cannot converge past).
+fn matrix_sign(
+    h: DMatrix<f64>,
+    slow: &dyn Fn() -> Option<RegulatorError>,
+) -> Result<(DMatrix<f64>, usize), RegulatorError> {
     let mut z = h;
     let mut scaling = true;
     let mut prev = f64::INFINITY;
     let mut diff = f64::INFINITY;
     for k in 1..=MAX_SIGN_ITERATIONS {
-        let (zinv, logdet) = inverse_logdet(&z).ok_or(RegulatorError::Singular {
+        if k == SIGN_SLOW_ITERATIONS + 1
+            && let Some(e) = slow()
+        {
+            return Err(e);
+        }
+        diff = sign_iteration(&mut z, scaling).ok_or(RegulatorError::Singular {
             what: "Hamiltonian matrix (eigenvalue on the imaginary axis) in the sign iteration",
             rcond: 0.0,
         })?;
-        let c = if scaling { (logdet / nn).exp() } else { 1.0 };
-        let znew = (&z * (0.5 / c)) + zinv * (0.5 * c);
-        diff = (&znew - &z).norm() / znew.norm();
-        z = znew;
         if !diff.is_finite() {
             break;
         }
@@ -267,11 +329,47 @@ fn matrix_sign(h: DMatrix<f64>) -> Result<(DMatrix<f64>, usize), RegulatorError>
     })
 }
 
+/// Least-squares solution of `lhs` X = `rhs` (lhs of full column rank) by
+/// Householder QR: nalgebra for fewer than [`FAER_LU_THRESHOLD`] rows, faer
+/// (blocked, without forming Q) from it on. `Err(rcond)` when R has a zero
+/// diagonal entry (rcond: [`diag_rcond`] of R).
+fn least_squares(lhs: &DMatrix<f64>, rhs: &DMatrix<f64>) -> Result<DMatrix<f64>, f64> {
+    let (rows, cols) = lhs.shape();
+    if rows < FAER_LU_THRESHOLD {
+        let qr = lhs.clone().qr();
+        let r = qr.r();
+        return r
+            .solve_upper_triangular(&qr.q().tr_mul(rhs))
+            .ok_or_else(|| diag_rcond(&r));
+    }
+    use faer::linalg::solvers::SolveLstsqCore;
+    let qr = faer::MatRef::from_column_major_slice(lhs.as_slice(), rows, cols).qr();
+    let r = qr.thin_R();
+    if (0..cols).any(|i| r[(i, i)] == 0.0) {
+        return Err(diag_rcond(&DMatrix::from_fn(cols, cols, |i, j| r[(i, j)])));
+    }
+    let mut x = faer::Mat::<f64>::from_fn(rows, rhs.ncols(), |i, j| rhs[(i, j)]);
+    qr.solve_lstsq_in_place_with_conj(faer::Conj::No, x.as_mut());
+    Ok(DMatrix::from_fn(cols, rhs.ncols(), |i, j| x[(i, j)]))
+}
+
 /// Bartels–Stewart solution of AᵀX + XA = F (F symmetric) via the real Schur
 /// form A = UTUᵀ. Returns X and the eigenvalues' largest real part of A.
 fn lyapunov(a: &DMatrix<f64>, f: &DMatrix<f64>) -> Result<(DMatrix<f64>, f64), RegulatorError> {
     let n = a.nrows();
-    let (u, t) = Schur::new(a.clone()).unpack();
+    // A bounded Schur iteration (nalgebra's unbounded one would not return on
+    // a non-finite iterate).
+    let not_converged = RegulatorError::NoConvergence {
+        method: "real Schur decomposition of A - BU^-1B^T P (Newton-Kleinman)",
+        iterations: 0,
+        residual: f64::NAN,
+    };
+    if a.iter().any(|x| !x.is_finite()) {
+        return Err(not_converged);
+    }
+    let (u, t) = Schur::try_new(a.clone(), f64::EPSILON, 1000 * n.max(1))
+        .ok_or(not_converged)?
+        .unpack();
     let ft = u.tr_mul(&(f * &u));
     // Diagonal blocks of the quasi-triangular T.
     let mut starts = Vec::with_capacity(n);
@@ -372,8 +470,15 @@ fn lyapunov(a: &DMatrix<f64>, f: &DMatrix<f64>) -> Result<(DMatrix<f64>, f64), R
 /// 3. scaling: Q/σ and σG with σ the power of two nearest √(‖Q‖_F/‖G‖_F),
 ///    then the symplectic balancing diag(D, D⁻¹) of H (Benner 2001, as SciPy);
 ///    all factors powers of two;
-/// 4. eigenvalues of the balanced H: one with |Re μ| ≤ [`AXIS_RTOL`] ·
-///    ‖H_bal‖_F is reported ([`RegulatorError::HamiltonianAxisEigenvalue`]);
+/// 4. no eigenvalue μ of the balanced H on the imaginary axis: one with
+///    |Re μ| ≤ [`AXIS_RTOL`] · (|μ| + 1000 ε ‖H_bal‖_F) is reported
+///    ([`RegulatorError::HamiltonianAxisEigenvalue`]). The test is decided after
+///    steps 5–7: a verified stabilizing P certifies eig(H) = eig(A − GP) ∪
+///    −eig(A − GP), so when every closed-loop eigenvalue keeps a relative real
+///    part above [`AXIS_SUSPECT_RTOL`] it passes without the 2n × 2n eigenvalue
+///    problem; otherwise, and whenever steps 5–7 fail, the eigenvalues of
+///    H_bal are computed and tested first, so a failure is reported as if the
+///    test had come before the solve;
 /// 5. scaled matrix sign function of the balanced H (Byers 1987), P from the
 ///    least-squares (QR) solve of [Z₁₂; Z₂₂ + I] P = −[Z₁₁ + I; Z₂₁] (SLICOT
 ///    SB02RD/SB02PD), undone scaling;
@@ -426,17 +531,32 @@ pub fn solve_care(
     q: &DMatrix<f64>,
     u: &DMatrix<f64>,
 ) -> Result<CareSolution, RegulatorError> {
+    solve_care_checked(a, b, q, u, false)
+}
+
+/// [`solve_care`]; `stabilizable_checked`: the caller has already passed
+/// (A, B) through [`check_stabilizable`] (the design does, before the
+/// regulator equations), which is then not repeated.
+pub(crate) fn solve_care_checked(
+    a: &DMatrix<f64>,
+    b: &DMatrix<f64>,
+    q: &DMatrix<f64>,
+    u: &DMatrix<f64>,
+    stabilizable_checked: bool,
+) -> Result<CareSolution, RegulatorError> {
     let (q, w) = prepare(a, b, q, u)?;
     let n = a.nrows();
-    let (min_eig, vec, _) = eig_extremes(&q);
-    if min_eig < -crate::SYMMETRY_RTOL * q.norm() {
+    if eig_bounds(&q).0 < -crate::SYMMETRY_RTOL * q.norm() {
+        let (min_eig, vec, _) = eig_extremes(&q);
         return Err(RegulatorError::NotPositiveSemidefinite {
             name: "Q",
             min_eigenvalue: min_eig,
             eigenvector: vec,
         });
     }
-    check_stabilizable(a, b)?;
+    if !stabilizable_checked {
+        check_stabilizable(a, b)?;
+    }
 
     let g = w.tr_mul(&w);
     let (gn, qn) = (g.norm(), q.norm());
@@ -459,21 +579,28 @@ pub fn solve_care(
         }
     }
     let hnorm = h.norm();
-    let axis = eigenvalues_desc(&h)
-        .into_iter()
-        .map(|mu| {
-            (
-                mu,
-                if hnorm > 0.0 {
-                    mu.re.abs() / (mu.norm() + 1e3 * f64::EPSILON * hnorm)
-                } else {
-                    0.0
-                },
-            )
+    // |Re μ| relative to |μ| (and to the rounding level of H_bal) of the
+    // eigenvalue of H_bal nearest the imaginary axis.
+    let relative_real_part = |mu: Complex<f64>| {
+        if hnorm > 0.0 {
+            mu.re.abs() / (mu.norm() + 1e3 * f64::EPSILON * hnorm)
+        } else {
+            0.0
+        }
+    };
+    // The eigenvalue of H_bal itself nearest the axis, with its relative real
+    // part: computed only where it can change the outcome (see below).
+    let nearest_cell = std::cell::OnceCell::new();
+    let nearest_axis = || {
+        *nearest_cell.get_or_init(|| {
+            eigenvalues_desc(&h)
+                .into_iter()
+                .map(|mu| (mu, relative_real_part(mu)))
+                .min_by(|x, y| x.1.total_cmp(&y.1))
         })
-        .min_by(|x, y| x.1.total_cmp(&y.1));
-    let axis_error = |tolerance: f64| {
-        axis.and_then(|(mu, rel)| {
+    };
+    let axis_error = |nearest: Option<(Complex<f64>, f64)>, tolerance: f64| {
+        nearest.and_then(|(mu, rel)| {
             (rel <= tolerance).then_some(RegulatorError::HamiltonianAxisEigenvalue {
                 re: mu.re,
                 im: mu.im,
@@ -482,12 +609,56 @@ pub fn solve_care(
             })
         })
     };
-    if let Some(e) = axis_error(AXIS_RTOL) {
-        return Err(e);
+    // A slowly converging sign iteration stops at an axis eigenvalue.
+    let slow = || axis_error(nearest_axis(), AXIS_RTOL);
+    match stabilizing_solution(a, &w, &q, h.clone(), sigma, &d, &slow) {
+        Ok((sol, closed_loop)) => {
+            // A verified stabilizing P certifies the spectrum of H: with
+            // T = [[I, 0], [P, I]], T⁻¹HT = [[A − GP, −G], [−Res(P), −(A − GP)ᵀ]],
+            // so eig(H) = eig(A − GP) ∪ −eig(A − GP) up to the (accepted) residual,
+            // and H_bal is similar to H. When every closed-loop eigenvalue keeps a
+            // relative real part above AXIS_SUSPECT_RTOL no eigenvalue of H_bal can
+            // be within AXIS_RTOL of the axis, and H_bal's own eigenvalues (a
+            // 2n × 2n problem, the largest cost of the solve) are not needed.
+            let margin = closed_loop
+                .iter()
+                .map(|&mu| relative_real_part(mu))
+                .fold(f64::INFINITY, f64::min);
+            if margin > AXIS_SUSPECT_RTOL {
+                return Ok(sol);
+            }
+            match axis_error(nearest_axis(), AXIS_RTOL) {
+                Some(e) => Err(e),
+                None => Ok(sol),
+            }
+        }
+        // Exactly the order of the full test: an eigenvalue of H_bal within
+        // AXIS_RTOL of the axis is the error; otherwise a failure with a
+        // near-axis eigenvalue (AXIS_SUSPECT_RTOL) is blamed on it.
+        Err(e) => {
+            let nearest = nearest_axis();
+            Err(axis_error(nearest, AXIS_RTOL)
+                .or_else(|| axis_error(nearest, AXIS_SUSPECT_RTOL))
+                .unwrap_or(e))
+        }
     }
-    // A failure from here on with a near-axis eigenvalue is blamed on it.
-    let blame = |e: RegulatorError| axis_error(AXIS_SUSPECT_RTOL).unwrap_or(e);
-    let (z, sign_iterations) = matrix_sign(h).map_err(blame)?;
+}
+
+/// Steps 5–7 of [`solve_care`] on the balanced Hamiltonian `h` (scalings σ and
+/// D): the sign function, the subspace solve, Newton–Kleinman refinement and
+/// the verification of the closed loop, whose eigenvalues are returned with
+/// the solution.
+fn stabilizing_solution(
+    a: &DMatrix<f64>,
+    w: &DMatrix<f64>,
+    q: &DMatrix<f64>,
+    h: DMatrix<f64>,
+    sigma: f64,
+    d: &[f64],
+    slow: &dyn Fn() -> Option<RegulatorError>,
+) -> Result<(CareSolution, Vec<Complex<f64>>), RegulatorError> {
+    let n = a.nrows();
+    let (z, sign_iterations) = matrix_sign(h, slow)?;
 
     let mut lhs = DMatrix::<f64>::zeros(2 * n, n);
     lhs.view_mut((0, 0), (n, n))
@@ -503,37 +674,31 @@ pub fn solve_care(
         lhs[(n + i, i)] += 1.0;
         rhs[(i, i)] -= 1.0;
     }
-    let qr = lhs.qr();
-    let r = qr.r();
-    let ps = r
-        .solve_upper_triangular(&qr.q().tr_mul(&rhs))
-        .ok_or_else(|| {
-            blame(RegulatorError::Singular {
-                what: "stable invariant subspace basis [Z12; Z22 + I]",
-                rcond: diag_rcond(&r),
-            })
-        })?;
+    let ps = least_squares(&lhs, &rhs).map_err(|rcond| RegulatorError::Singular {
+        what: "stable invariant subspace basis [Z12; Z22 + I]",
+        rcond,
+    })?;
     // Undo the scalings: P = σ D P̂ D.
     let mut p = DMatrix::from_fn(n, n, |i, j| sigma * d[i] * ps[(i, j)] * d[j]);
     p = (&p + p.transpose()) * 0.5;
 
-    let (mut res, mut rel) = residual(a, &w, &q, &p);
+    let (mut res, mut rel) = residual(a, w, q, &p);
     let mut newton_iterations = 0;
     while rel > NEWTON_TARGET && newton_iterations < MAX_NEWTON_ITERATIONS {
-        let ak = a - w.tr_mul(&(&w * &p));
-        let (x, max_re) = lyapunov(&ak, &(-&res)).map_err(blame)?;
+        let ak = a - w.tr_mul(&(w * &p));
+        let (x, max_re) = lyapunov(&ak, &(-&res))?;
         // Rounding level: an iterate is stabilizing unless an eigenvalue is
         // within 100 ε ‖A_k‖ of the axis (a relative-to-spectral-radius test
         // would reject stiff loops such as eig = {−1e10, −1}).
         if max_re >= -100.0 * f64::EPSILON * ak.norm() {
-            return Err(blame(RegulatorError::NoConvergence {
+            return Err(RegulatorError::NoConvergence {
                 method: "Newton-Kleinman (iterate not stabilizing)",
                 iterations: newton_iterations,
                 residual: rel,
-            }));
+            });
         }
         let pn = &p + x;
-        let (resn, reln) = residual(a, &w, &q, &pn);
+        let (resn, reln) = residual(a, w, q, &pn);
         newton_iterations += 1;
         if reln.is_nan() || reln >= rel {
             break;
@@ -543,31 +708,33 @@ pub fn solve_care(
         rel = reln;
     }
     // The closed loop is verified for every n.
-    let acl = a - w.tr_mul(&(&w * &p));
+    let acl = a - w.tr_mul(&(w * &p));
     let ev = eigenvalues_desc(&acl);
     let worst = ev.first().copied().unwrap_or_default();
     if let Some(bad) = crate::checks::first_not_stable(&ev, acl.norm()) {
-        let worst = bad;
-        return Err(blame(RegulatorError::NotStabilizing {
+        return Err(RegulatorError::NotStabilizing {
             what: "A - BU^-1B^T P",
-            re: worst.re,
-            im: worst.im,
-        }));
+            re: bad.re,
+            im: bad.im,
+        });
     }
     if rel.is_nan() || rel > ACCEPT_RESIDUAL {
-        return Err(blame(RegulatorError::NoConvergence {
+        return Err(RegulatorError::NoConvergence {
             method: "Newton-Kleinman",
             iterations: newton_iterations,
             residual: rel,
-        }));
+        });
     }
-    Ok(CareSolution {
-        p,
-        residual: rel,
-        sign_iterations,
-        newton_iterations,
-        closed_loop_abscissa: worst.re,
-    })
+    Ok((
+        CareSolution {
+            p,
+            residual: rel,
+            sign_iterations,
+            newton_iterations,
+            closed_loop_abscissa: worst.re,
+        },
+        ev,
+    ))
 }
 
 #[cfg(test)]
