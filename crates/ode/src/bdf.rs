@@ -118,6 +118,8 @@ pub(crate) struct Bdf {
     /// Newton convergence-rate estimate (kept across steps, reset by a new LU).
     pub rate: f64,
     pub err_fails: u32,
+    /// Scratch rows of [`rescale`](Self::rescale), `(MAX_ORDER + 1)·n`.
+    pub rescaled: Vec<f64>,
 }
 
 impl Bdf {
@@ -132,6 +134,7 @@ impl Bdf {
             f0: v(n),
             fy: v(n),
             wt: v(n),
+            rescaled: v((MAX_ORDER + 1) * n),
             order: 1,
             h: 0.0,
             n_equal: 0,
@@ -165,15 +168,19 @@ impl Bdf {
                 ru[i][j] = (0..=k).map(|l| r[i][l] * u[l][j]).sum();
             }
         }
-        let mut col = [0.0; MAX_ORDER + 1];
-        for i in 0..n {
-            for (j, c) in col.iter_mut().enumerate().take(k + 1) {
-                *c = (0..=k).map(|l| ru[l][j] * self.d[l * n + i]).sum();
-            }
-            for (j, c) in col.iter().enumerate().take(k + 1) {
-                self.d[j * n + i] = *c;
+        // Row by row (D_j ← Σ_l (RU)_lj D_l), each a contiguous, vectorised pass; the sums
+        // are taken in the same order l = 0..=k as before, so the result is unchanged.
+        let out = &mut self.rescaled[..(k + 1) * n];
+        for (j, row) in out.chunks_exact_mut(n).enumerate() {
+            row.fill(0.0);
+            for (l, dl) in self.d.chunks_exact(n).take(k + 1).enumerate() {
+                let w = ru[l][j];
+                for (r, &x) in row.iter_mut().zip(dl) {
+                    *r += w * x;
+                }
             }
         }
+        self.d[..(k + 1) * n].copy_from_slice(out);
         self.h *= factor;
         self.n_equal = 0;
     }
