@@ -431,8 +431,8 @@ mod tests {
             let mut built = generated_scenario(n, seed, "gen.toml").unwrap();
             // The source text is not part of the scenario's content: the
             // in-memory build records a canonical form, the parse the file.
-            parsed.source.clear();
-            built.source.clear();
+            parsed.source = "".into();
+            built.source = "".into();
             for (b, p) in built.followers.iter_mut().zip(&mut parsed.followers) {
                 assert!(
                     p.origins.iter().all(|(_, line, _)| *line > 0),

@@ -445,7 +445,11 @@ pub fn run_microgrid(scn: &MicrogridScenario, cfg: &MgRunConfig) -> Result<MgRes
         disk.push(Box::new(
             CsvMcapRecorder::new(dir)
                 .background(true)
-                .mcap_extras(McapExtras::of_run(DataKind::Microgrid, &meta, &scn.source)),
+                .mcap_extras(McapExtras::of_run(
+                    DataKind::Microgrid,
+                    &meta,
+                    scn.source.as_str(),
+                )),
         ));
         atomic_write(dir.join("scenario.toml"), scn.source.as_bytes())?;
     }

@@ -28,18 +28,22 @@ pub struct McapExtras {
     /// The metadata record `paboc.run` (`None`: none written).
     pub metadata: Option<BTreeMap<String, String>>,
     /// The scenario text, attached as `scenario.toml` (`None`: none).
-    pub scenario: Option<String>,
+    pub scenario: Option<std::sync::Arc<str>>,
 }
 
 impl McapExtras {
     /// The extras of a run: the column kind, `meta` as the metadata record
-    /// and `scenario_text` as the attachment.
+    /// and `scenario_text` as the attachment (shared, not copied).
     #[must_use]
-    pub fn of_run(kind: DataKind, meta: &RunMeta, scenario_text: &str) -> McapExtras {
+    pub fn of_run(
+        kind: DataKind,
+        meta: &RunMeta,
+        scenario_text: impl Into<std::sync::Arc<str>>,
+    ) -> McapExtras {
         McapExtras {
             kind: Some(kind),
             metadata: Some(meta.to_string_map()),
-            scenario: Some(scenario_text.to_owned()),
+            scenario: Some(scenario_text.into()),
         }
     }
 }
@@ -62,6 +66,16 @@ pub struct McapRecorder {
     row: FormattedRow,
     finished: bool,
     pub(crate) extras: McapExtras,
+}
+
+/// Above this many columns a channel's JSON schema describes each family of
+/// indexed columns once, in `patternProperties` ([`McapRecorder::json_schema`]).
+pub const SCHEMA_PATTERN_COLUMNS: usize = 1024;
+
+/// Appends `text` as a JSON string (serde_json's escaping).
+fn push_json_str(s: &mut String, text: &str) {
+    // Serialising a `&str` cannot fail.
+    s.push_str(&serde_json::to_string(text).unwrap_or_default());
 }
 
 /// The MCAP log time of a row at `t`: `round(t·1e9)` nanoseconds, or why
@@ -130,36 +144,107 @@ impl McapRecorder {
         &self.path
     }
 
-    /// The JSON Schema (draft 2020-12) of the messages of `spec`; with a
-    /// `kind`, each field's `description` says what it holds and its `unit`
-    /// (a non-standard annotation keyword, ignored by validators) its unit.
-    pub fn json_schema(spec: &ChannelSpec, kind: Option<DataKind>) -> serde_json::Value {
-        let mut props = serde_json::Map::new();
-        props.insert(
-            "t".into(),
-            serde_json::json!({"type": "number", "description": "simulation time", "unit": "s"}),
-        );
-        for c in &spec.columns {
-            let info = kind.and_then(|k| describe_column(k, c));
-            let mut field = serde_json::json!({"type": ["number", "null"]});
+    /// The JSON Schema (draft 2020-12) of the messages of `spec`, as compact
+    /// JSON text (keys in sorted order); with a `kind`, each field's
+    /// `description` says what it holds and its `unit` (a non-standard
+    /// annotation keyword, ignored by validators) its unit.
+    ///
+    /// A channel of more than [`SCHEMA_PATTERN_COLUMNS`] columns describes
+    /// each family of indexed columns (`x_I_K`, `theta_I`, ...) once, in
+    /// `patternProperties`; `required` still lists every column.
+    #[must_use]
+    pub fn json_schema(spec: &ChannelSpec, kind: Option<DataKind>) -> String {
+        let mut s = String::with_capacity(256 + 16 * spec.columns.len());
+        s.push_str("{\"$schema\":\"https://json-schema.org/draft/2020-12/schema\",");
+        let column_field = |s: &mut String, description: &str, unit: Option<&str>| {
+            s.push_str("{\"description\":");
+            push_json_str(
+                s,
+                &format!("{description}; null when the value is NaN or infinite"),
+            );
+            s.push_str(",\"type\":[\"number\",\"null\"]");
+            if let Some(u) = unit {
+                s.push_str(",\"unit\":");
+                push_json_str(s, u);
+            }
+            s.push('}');
+        };
+        // Properties in sorted order (as a JSON object map): `t` and the
+        // columns described one by one.
+        let mut named: Vec<&str> = vec!["t"];
+        if spec.columns.len() > SCHEMA_PATTERN_COLUMNS {
+            // Families of indexed columns: (base, number of indices) → first column.
+            let mut families: BTreeMap<(&str, usize), (&str, usize)> = BTreeMap::new();
+            for c in &spec.columns {
+                let (base, idx) = crate::record::meta::split_indices(c);
+                if idx.is_empty() {
+                    named.push(c);
+                } else {
+                    families.entry((base, idx.len())).or_insert((c, 0)).1 += 1;
+                }
+            }
+            s.push_str("\"patternProperties\":{");
+            for (k, ((base, arity), (first, count))) in families.iter().enumerate() {
+                if k > 0 {
+                    s.push(',');
+                }
+                let escaped: String = base
+                    .chars()
+                    .flat_map(|ch| {
+                        let meta = !(ch.is_alphanumeric() || ch == '_');
+                        meta.then_some('\\').into_iter().chain(std::iter::once(ch))
+                    })
+                    .collect();
+                push_json_str(&mut s, &format!("^{escaped}(_[0-9]+){{{arity}}}$"));
+                s.push(':');
+                // The unit depends on the base and the number of indices
+                // only (describe_column), so the first column's is the family's.
+                let info = kind.and_then(|kd| describe_column(kd, first));
+                let indices = ["_I", "_K", "_L"].iter().take(*arity).copied();
+                let family: String = std::iter::once(*base).chain(indices).collect();
+                let what = info
+                    .as_ref()
+                    .map_or_else(|| format!("column {first}"), |i| i.description.clone());
+                column_field(
+                    &mut s,
+                    &format!("columns {family} ({count} columns; e.g. {first}: {what})"),
+                    info.as_ref().map(|i| i.unit),
+                );
+            }
+            s.push_str("},");
+        } else {
+            named.extend(spec.columns.iter().map(String::as_str));
+        }
+        named.sort_unstable();
+        named.dedup();
+        s.push_str("\"properties\":{");
+        for (k, c) in named.iter().enumerate() {
+            if k > 0 {
+                s.push(',');
+            }
+            push_json_str(&mut s, c);
+            s.push(':');
+            if *c == "t" {
+                s.push_str(
+                    "{\"description\":\"simulation time\",\"type\":\"number\",\"unit\":\"s\"}",
+                );
+                continue;
+            }
+            let info = kind.and_then(|kd| describe_column(kd, c));
             let what = info
                 .as_ref()
                 .map_or_else(|| format!("column {c}"), |i| i.description.clone());
-            field["description"] = format!("{what}; null when the value is NaN or infinite").into();
-            if let Some(i) = info {
-                field["unit"] = i.unit.into();
-            }
-            props.insert(c.clone(), field);
+            column_field(&mut s, &what, info.as_ref().map(|i| i.unit));
         }
-        let mut required = vec!["t".to_string()];
-        required.extend(spec.columns.iter().cloned());
-        serde_json::json!({
-            "$schema": "https://json-schema.org/draft/2020-12/schema",
-            "title": format!("paboc.{}", spec.name),
-            "type": "object",
-            "properties": props,
-            "required": required,
-        })
+        s.push_str("},\"required\":[\"t\"");
+        for c in &spec.columns {
+            s.push(',');
+            push_json_str(&mut s, c);
+        }
+        s.push_str("],\"title\":");
+        push_json_str(&mut s, &format!("paboc.{}", spec.name));
+        s.push_str(",\"type\":\"object\"}");
+        s
     }
 
     /// Checks a row as [`Recorder::record`] does, without writing it;
@@ -310,15 +395,13 @@ impl Recorder for McapRecorder {
             .map_err(|e| self.mcap_err(e))?;
         }
         for ch in channels {
-            let schema =
-                serde_json::to_vec(&Self::json_schema(ch, self.extras.kind)).map_err(|source| {
-                    RecordError::Json {
-                        path: self.path.clone(),
-                        source,
-                    }
-                })?;
+            let schema = Self::json_schema(ch, self.extras.kind);
             let sid = w
-                .add_schema(&format!("paboc.{}", ch.name), "jsonschema", &schema)
+                .add_schema(
+                    &format!("paboc.{}", ch.name),
+                    "jsonschema",
+                    schema.as_bytes(),
+                )
                 .map_err(|e| self.mcap_err(e))?;
             let cid = w
                 .add_channel(sid, &format!("/{}", ch.name), "json", &meta)

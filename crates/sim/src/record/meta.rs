@@ -151,7 +151,7 @@ pub struct ColumnInfo {
 }
 
 /// Splits `gamma_hat_3_2` into (`gamma_hat`, [3, 2]).
-fn split_indices(column: &str) -> (&str, Vec<usize>) {
+pub(crate) fn split_indices(column: &str) -> (&str, Vec<usize>) {
     let mut base = column;
     let mut idx = Vec::new();
     while let Some(k) = base.rfind('_') {

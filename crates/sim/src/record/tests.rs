@@ -1170,7 +1170,7 @@ fn mixed_round_trip(background: bool) {
     let extras = crate::record::mcap_file::McapExtras {
         kind: None,
         metadata: Some(meta.to_string_map()),
-        scenario: Some(scenario_text.to_owned()),
+        scenario: Some(scenario_text.into()),
     };
     std::fs::write(dir.path().join("scenario.toml"), scenario_text).unwrap();
     let mut rec = CsvMcapRecorder::new(dir.path())
@@ -1502,4 +1502,107 @@ fn committed_digests_are_those_of_the_files_and_a_seek_drops_them() {
     let v = crate::record::verify(&manifest).unwrap();
     assert!(v.ok(), "{:?}", v.problems);
     assert_eq!(v.manifest.files.len(), 4);
+}
+
+/// The schema as a `serde_json::Value` tree, built as before the text
+/// writer (the reference of the per-column form).
+fn schema_tree(spec: &ChannelSpec, kind: Option<crate::record::DataKind>) -> serde_json::Value {
+    let mut props = serde_json::Map::new();
+    props.insert(
+        "t".into(),
+        serde_json::json!({"type": "number", "description": "simulation time", "unit": "s"}),
+    );
+    for c in &spec.columns {
+        let info = kind.and_then(|k| crate::record::meta::describe_column(k, c));
+        let mut field = serde_json::json!({"type": ["number", "null"]});
+        let what = info
+            .as_ref()
+            .map_or_else(|| format!("column {c}"), |i| i.description.clone());
+        field["description"] = format!("{what}; null when the value is NaN or infinite").into();
+        if let Some(i) = info {
+            field["unit"] = i.unit.into();
+        }
+        props.insert(c.clone(), field);
+    }
+    let mut required = vec!["t".to_string()];
+    required.extend(spec.columns.iter().cloned());
+    serde_json::json!({
+        "$schema": "https://json-schema.org/draft/2020-12/schema",
+        "title": format!("paboc.{}", spec.name),
+        "type": "object",
+        "properties": props,
+        "required": required,
+    })
+}
+
+/// Paper-run columns of `n` followers: states, observers, gains, distances.
+fn paper_columns(n: usize) -> Vec<String> {
+    let mut cols = Vec::new();
+    for i in 1..=n {
+        for k in 1..=2 {
+            cols.push(format!("x_{i}_{k}"));
+            cols.push(format!("zeta_{i}_{k}"));
+        }
+        cols.push(format!("theta_{i}"));
+        cols.push(format!("dist_{i}"));
+    }
+    cols.push("max_dist".to_owned());
+    cols.push("odd \"name\"\\".to_owned());
+    cols
+}
+
+#[test]
+fn json_schema_text_is_the_tree_serialised_for_small_channels() {
+    use crate::record::DataKind;
+    for kind in [None, Some(DataKind::Paper), Some(DataKind::Microgrid)] {
+        for n in [0, 1, 7] {
+            let spec = ChannelSpec::new("trajectory", paper_columns(n));
+            let text = McapRecorder::json_schema(&spec, kind);
+            let want = serde_json::to_string(&schema_tree(&spec, kind)).unwrap();
+            assert_eq!(text, want, "kind {kind:?}, n = {n}");
+        }
+    }
+}
+
+#[test]
+fn json_schema_of_large_channels_uses_pattern_properties() {
+    use crate::record::DataKind;
+    use crate::record::mcap_file::SCHEMA_PATTERN_COLUMNS;
+    let n = SCHEMA_PATTERN_COLUMNS / 6 + 1;
+    let spec = ChannelSpec::new("trajectory", paper_columns(n));
+    assert!(spec.columns.len() > SCHEMA_PATTERN_COLUMNS);
+    let text = McapRecorder::json_schema(&spec, Some(DataKind::Paper));
+    assert!(text.len() < 40 * spec.columns.len(), "{} bytes", text.len());
+    let s: serde_json::Value = serde_json::from_str(&text).unwrap();
+    let tree = schema_tree(&spec, Some(DataKind::Paper));
+    assert_eq!(s["required"], tree["required"]);
+    assert_eq!(s["title"], tree["title"]);
+    let props = s["properties"].as_object().unwrap();
+    let patterns = s["patternProperties"].as_object().unwrap();
+    assert_eq!(patterns.len(), 4, "{patterns:?}");
+    // Every column is described exactly once, with the per-column unit.
+    for c in std::iter::once("t").chain(spec.columns.iter().map(String::as_str)) {
+        let matching: Vec<&serde_json::Value> = patterns
+            .iter()
+            .filter(|(p, _)| {
+                let (base, arity) = p
+                    .trim_start_matches('^')
+                    .split_once("(_[0-9]+){")
+                    .map(|(b, r)| (b, r.trim_end_matches("}$").parse::<usize>().unwrap()))
+                    .unwrap();
+                let (cb, idx) = crate::record::meta::split_indices(c);
+                cb == base && idx.len() == arity
+            })
+            .map(|(_, v)| v)
+            .collect();
+        let field = match (props.get(c), matching.as_slice()) {
+            (Some(f), []) => f,
+            (None, [f]) => f,
+            other => panic!("column {c}: {other:?}"),
+        };
+        assert_eq!(field["unit"], tree["properties"][c]["unit"], "{c}");
+        assert_eq!(field["type"], tree["properties"][c]["type"], "{c}");
+    }
+    let x = &patterns["^x(_[0-9]+){2}$"]["description"];
+    assert!(x.as_str().unwrap().starts_with("columns x_I_K ("), "{x}");
 }

@@ -297,7 +297,7 @@ pub fn simulation(scenario: &Scenario, model: ClosedLoop, cfg: &RunConfig) -> Si
     }
     sim.stall(stall)
         .failed_checks(cfg.failed_checks.clone())
-        .source(&scenario.source)
+        .source(std::sync::Arc::clone(&scenario.source))
 }
 
 /// One simulation of a closed loop, however it was built (a scenario file,
@@ -341,7 +341,7 @@ pub struct Simulation {
     precision: Option<PrecisionProbe>,
     extra: Vec<Box<dyn Probe<ClosedLoop> + Send>>,
     failed_checks: Vec<String>,
-    source: String,
+    source: std::sync::Arc<str>,
 }
 
 impl std::fmt::Debug for Simulation {
@@ -389,7 +389,7 @@ impl Simulation {
             precision: Some(PrecisionProbe::default()),
             extra: Vec::new(),
             failed_checks: Vec::new(),
-            source: String::new(),
+            source: std::sync::Arc::from(""),
         }
     }
 
@@ -548,8 +548,8 @@ impl Simulation {
     /// The scenario text the model was built from: its SHA-256 goes into the
     /// summary's `meta`, the text into `scenario.toml` and the MCAP file.
     #[must_use]
-    pub fn source(mut self, text: &str) -> Simulation {
-        text.clone_into(&mut self.source);
+    pub fn source(mut self, text: impl Into<std::sync::Arc<str>>) -> Simulation {
+        self.source = text.into();
         self
     }
 
@@ -647,9 +647,14 @@ impl Simulation {
             })?;
             // trajectory/metrics CSV and run.mcap from one formatting pass, written on a
             // background thread so the integration does not wait for the disk.
-            let mut disk = CsvMcapRecorder::new(dir)
-                .background(true)
-                .mcap_extras(McapExtras::of_run(DataKind::Paper, &meta, &source));
+            let mut disk =
+                CsvMcapRecorder::new(dir)
+                    .background(true)
+                    .mcap_extras(McapExtras::of_run(
+                        DataKind::Paper,
+                        &meta,
+                        std::sync::Arc::clone(&source),
+                    ));
             if !source.is_empty() {
                 crate::record::atomic_write(dir.join("scenario.toml"), source.as_bytes())?;
             }

@@ -18,6 +18,7 @@ mod locate;
 mod mask_kind;
 pub mod overrides;
 mod raw;
+mod split;
 mod validate;
 
 pub use build::attack_signal;

@@ -54,6 +54,24 @@ pub struct RawScenario {
     pub figures: Option<Spanned<RawFigures>>,
 }
 
+/// A run of `[[follower]]` blocks cut out of a file by the split reader.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawFollowers {
+    /// The blocks, in file order.
+    #[serde(default)]
+    pub follower: Vec<Spanned<RawFollower>>,
+}
+
+/// A run of `[[attack]]` blocks cut out of a file by the split reader.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawAttacks {
+    /// The blocks, in file order.
+    #[serde(default)]
+    pub attack: Vec<Spanned<RawAttack>>,
+}
+
 /// `[exosystem]`: ẋ_r = S x_r, y_r = R x_r.
 #[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields)]

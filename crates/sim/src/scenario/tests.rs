@@ -215,3 +215,144 @@ fn integrator_method_names_parse_and_unknown_ones_list_bdf() {
         "{msg}"
     );
 }
+
+/// A generated scenario of `n` followers (types, graph, two attacks each).
+fn generated(n: usize) -> String {
+    crate::generate::generate_scenario(n, 7)
+}
+
+/// Byte offset of the `nth` (1-based) occurrence of `needle` in `src`.
+fn nth_offset(src: &str, needle: &str, nth: usize) -> usize {
+    src.match_indices(needle)
+        .nth(nth - 1)
+        .expect("occurrence")
+        .0
+}
+
+/// The split route reads the file itself (no fallback) and gives the
+/// whole-document parse's scenario.
+fn assert_split_equals_whole(src: &str) {
+    let split = split::split(src).expect("the file is split");
+    let by_split = validate::Ctx::new(src, "t.toml")
+        .scenario_split(&split)
+        .expect("the split route accepts the file");
+    let whole = Scenario::from_toml_str_whole(src, "t.toml").expect("valid");
+    assert!(by_split == whole, "split and whole-document parses differ");
+    assert_eq!(&*by_split.source, src);
+}
+
+#[test]
+fn split_reader_gives_the_whole_document_scenario() {
+    assert_split_equals_whole(PAPER_TOML);
+    assert_split_equals_whole(&generated(1));
+    assert_split_equals_whole(&generated(40));
+    // Larger than one chunk of blocks and of edges.
+    let big = generated(2000);
+    let split = split::split(&big).expect("split");
+    assert!(split.followers.len() > 1 && split.attacks.len() > 1 && split.edges.len() > 1);
+    assert_split_equals_whole(&big);
+    // Followers with their own matrices: origins in the follower blocks.
+    let own = PAPER_TOML.replacen(
+        "type = \"type_a\"",
+        "A = [[-2.0, 1.0], [0.0, -3.0]]\ntype = \"type_a\"",
+        2,
+    );
+    assert_ne!(own, PAPER_TOML);
+    assert_split_equals_whole(&own);
+}
+
+#[test]
+fn headers_inside_strings_and_comments_are_read_as_text() {
+    let base = generated(5);
+    let line = base
+        .lines()
+        .find(|l| l.starts_with("description = "))
+        .expect("a description line");
+    for quote in ["\"\"\"", "'''"] {
+        let text = format!(
+            "{quote}\n[[follower]]\nid = 99\n[[attack]]\nfollower = 1\n[graph]\nedges = [\n{quote}"
+        );
+        let src = base
+            .replacen(line, &format!("description = {text}"), 1)
+            .replacen("\n[[leader]]", "\n# [[follower]] [[attack]]\n[[leader]]", 1);
+        let s = Scenario::from_toml_str(&src, "t.toml").unwrap();
+        assert_eq!(s.n_followers(), 5);
+        assert_eq!(s.attacks.len(), 10);
+        assert!(
+            s.description
+                .starts_with("[[follower]]\nid = 99\n[[attack]]\nfollower = 1\n[graph]"),
+            "{}",
+            s.description
+        );
+        assert_split_equals_whole(&src);
+    }
+}
+
+#[test]
+fn errors_inside_blocks_point_at_the_file_position() {
+    let src = generated(6);
+    // A wrong x0 length in the 3rd follower (a validation error).
+    let at = nth_offset(&src, "\n[[follower]]", 3);
+    let x0 = at + src[at..].find("x0 = [").unwrap() + "x0 = ".len();
+    let end = x0 + src[x0..].find(']').unwrap() + 1;
+    let bad = format!("{}[1.0]{}", &src[..x0], &src[end..]);
+    let e = err_of(&bad);
+    assert_eq!(e.field, "follower[3].x0", "{e}");
+    assert_eq!((e.line, e.column), line_col(&bad, x0), "{e}");
+    // An unknown key in the 3rd follower (a TOML deserialisation error).
+    let id = at + src[at..].find("id = ").unwrap();
+    let bad = format!("{}bogus = 1\n{}", &src[..id], &src[id..]);
+    let e = err_of(&bad);
+    assert_eq!(e.field, "follower[3].bogus", "{e}");
+    assert_eq!(e.line, line_col(&bad, id).0, "{e}");
+    assert!(e.message.contains("unknown field"), "{e}");
+    // A duplicate key in the 3rd follower.
+    let bad = format!("{}id = 3\n{}", &src[..id], &src[id..]);
+    let e = err_of(&bad);
+    assert!(e.message.contains("duplicate key"), "{e}");
+    assert_eq!(e.line, line_col(&bad, id).0 + 1, "{e}");
+    // A misspelt kind in the last attack.
+    let last = src.rfind("kind = \"exponential\"").unwrap() + "kind = ".len();
+    let bad = format!("{}\"exponentail\"{}", &src[..last], &src[last + 13..]);
+    let e = err_of(&bad);
+    assert_eq!(e.field, "attack[12].kind", "{e}");
+    assert_eq!((e.line, e.column), line_col(&bad, last), "{e}");
+    // A syntax error in the last attack.
+    let bad = format!("{}{}", &src[..last], &src[last + 1..]);
+    let e = err_of(&bad);
+    assert_eq!(e.line, line_col(&bad, last).0, "{e}");
+    // An edge error names the edge as written in the array.
+    let w = nth_offset(&src, "weight = ", 5) + "weight = ".len();
+    let wend = w + src[w..].find(' ').unwrap();
+    let bad = format!("{}0.0{}", &src[..w], &src[wend..]);
+    let e = err_of(&bad);
+    assert_eq!(e.field, "graph.edges[5].weight", "{e}");
+    assert_eq!(e.line, line_col(&bad, w).0, "{e}");
+    // Each is the whole-document parse's error.
+    assert_eq!(
+        Some(e),
+        Scenario::from_toml_str_whole(&bad, "test.toml").err()
+    );
+}
+
+#[test]
+fn follower_tables_outside_the_blocks_are_not_split_apart() {
+    let src = generated(3);
+    // A sub-table of the last follower and a root-level `attack` key are the
+    // whole-document parse's business (errors here, as before).
+    let bad = format!("{src}\n[follower.extra]\nx = 1\n");
+    assert_eq!(
+        Some(err_of(&bad)),
+        Scenario::from_toml_str_whole(&bad, "test.toml").err()
+    );
+    let bad = format!("attack = []\n{src}");
+    assert!(split::split(&bad).is_none());
+    assert_eq!(
+        Some(err_of(&bad)),
+        Scenario::from_toml_str_whole(&bad, "test.toml").err()
+    );
+    // Quoted headers are the same arrays of tables.
+    let quoted = src.replace("[[follower]]", "[[\"follower\"]]");
+    let s = Scenario::from_toml_str(&quoted, "t.toml").unwrap();
+    assert_eq!(s.n_followers(), 3);
+}

@@ -6,14 +6,29 @@ use std::ops::Range;
 use nalgebra::DMatrix;
 use toml::Spanned;
 
-use super::Ctx;
+use super::{Ctx, SpanMap};
 use crate::scenario::raw::RawMatrix;
 use crate::scenario::{ScenarioError, line_col};
 
 impl Ctx<'_> {
+    /// The 1-based (line, column) in the file of offset `at` of the text the
+    /// spans refer to (the file, the split reader's header document, or one
+    /// of its chunks).
+    pub(super) fn line_col(&self, at: usize) -> (usize, usize) {
+        match self.map {
+            SpanMap::File => line_col(self.src, at),
+            SpanMap::Header(split) => line_col(self.src, split.header_to_src(at)),
+            SpanMap::Chunk { start, line } => {
+                // Chunks start at a line start: columns are the file's.
+                let (l, c) = line_col(&self.src[start..], at);
+                (line + l - 1, c)
+            }
+        }
+    }
+
     /// (field, line, column) of a span.
     pub(super) fn origin(&self, span: Range<usize>, field: String) -> (String, usize, usize) {
-        let (line, column) = line_col(self.src, span.start);
+        let (line, column) = self.line_col(span.start);
         (field, line, column)
     }
 
@@ -23,7 +38,7 @@ impl Ctx<'_> {
         field: impl Into<String>,
         message: impl Into<String>,
     ) -> ScenarioError {
-        let (line, column) = line_col(self.src, span.start);
+        let (line, column) = self.line_col(span.start);
         ScenarioError {
             file: self.file.to_owned(),
             line,

@@ -9,6 +9,7 @@ use toml::Spanned;
 
 pub use super::mask_kind::{MaskKind, Masking};
 use super::raw;
+use super::split::{Chunk, Split};
 use super::{ScenarioError, line_col};
 
 mod agents;
@@ -319,8 +320,9 @@ pub struct Scenario {
     pub file: String,
     /// The text it was parsed from (recorded with a run: its SHA-256 in the
     /// metadata, the text itself as `scenario.toml` and an MCAP attachment).
+    /// Shared (not copied) by the run's recorders.
     #[serde(skip)]
-    pub source: String,
+    pub source: std::sync::Arc<str>,
     /// Exosystem S (l × l).
     pub s: DMatrix<f64>,
     /// Exosystem output R (z × l).
@@ -356,10 +358,32 @@ pub struct Scenario {
 impl Scenario {
     /// Parses and validates a scenario; `file` is used in error messages.
     ///
+    /// A file with `[[follower]]` / `[[attack]]` blocks or a `[graph]`
+    /// `edges` array is read by the split reader (the header document parsed
+    /// whole, the blocks and the array elements in bounded chunks: peak
+    /// memory holds no parse tree of the whole file); on any error the file
+    /// is parsed whole again, and that parse's error is returned, so messages
+    /// are those of [`Scenario::from_toml_str_whole`].
+    ///
     /// # Errors
     /// A [`ScenarioError`] naming file, line, column and field.
     pub fn from_toml_str(src: &str, file: &str) -> Result<Scenario, ScenarioError> {
-        let ctx = Ctx { src, file };
+        if let Some(split) = super::split::split(src) {
+            let ctx = Ctx::new(src, file);
+            if let Ok(s) = ctx.scenario_split(&split) {
+                return Ok(s);
+            }
+        }
+        Scenario::from_toml_str_whole(src, file)
+    }
+
+    /// Parses and validates a scenario as one TOML document (the reference
+    /// of [`Scenario::from_toml_str`]'s split reader, and its error path).
+    ///
+    /// # Errors
+    /// A [`ScenarioError`] naming file, line, column and field.
+    pub fn from_toml_str_whole(src: &str, file: &str) -> Result<Scenario, ScenarioError> {
+        let ctx = Ctx::new(src, file);
         let raw: raw::RawScenario = toml::from_str(src).map_err(|e| {
             let (line, column) = e.span().map_or((0, 0), |s| line_col(src, s.start));
             // The parser gives a position; the field path is read off the
@@ -380,7 +404,7 @@ impl Scenario {
                 message: msg.trim().to_owned(),
             }
         })?;
-        ctx.scenario(raw)
+        ctx.scenario(raw, None)
     }
 
     /// Reads and validates a scenario file.
@@ -428,13 +452,101 @@ impl Scenario {
     }
 }
 
-pub(super) struct Ctx<'a> {
-    pub(super) src: &'a str,
-    pub(super) file: &'a str,
+/// What the spans a [`Ctx`] checks refer to.
+#[derive(Clone, Copy)]
+pub(super) enum SpanMap<'a> {
+    /// The file itself.
+    File,
+    /// The split reader's header document.
+    Header(&'a Split),
+    /// A chunk of the file starting at byte `start`, a line start of line `line`.
+    Chunk { start: usize, line: usize },
 }
 
-impl Ctx<'_> {
-    fn scenario(&self, raw: raw::RawScenario) -> Result<Scenario, ScenarioError> {
+pub(super) struct Ctx<'a> {
+    /// The file's text.
+    pub(super) src: &'a str,
+    pub(super) file: &'a str,
+    /// What spans refer to.
+    pub(super) map: SpanMap<'a>,
+}
+
+/// The error of the split route when its parts do not fit together; never
+/// shown (the whole-document parse reports the file's error).
+fn split_mismatch(what: &str) -> ScenarioError {
+    ScenarioError {
+        file: String::new(),
+        line: 0,
+        column: 0,
+        field: String::new(),
+        message: format!("split reader: {what}"),
+    }
+}
+
+/// A TOML parse error of a chunk of the split route (never shown, see
+/// [`split_mismatch`]).
+fn chunk_error(e: &toml::de::Error) -> ScenarioError {
+    split_mismatch(e.message())
+}
+
+impl<'a> Ctx<'a> {
+    pub(in crate::scenario) fn new(src: &'a str, file: &'a str) -> Ctx<'a> {
+        Ctx {
+            src,
+            file,
+            map: SpanMap::File,
+        }
+    }
+
+    /// The context of chunk `c` of the file.
+    fn chunk(&self, c: &Chunk) -> Ctx<'a> {
+        Ctx {
+            src: self.src,
+            file: self.file,
+            map: SpanMap::Chunk {
+                start: c.range.start,
+                line: c.line,
+            },
+        }
+    }
+
+    /// The scenario of a split file: the header document parsed whole, the
+    /// `[[follower]]` and `[[attack]]` blocks and the `edges` elements chunk
+    /// by chunk, with the checks of the whole-document route. Any error
+    /// sends the file to that route.
+    pub(in crate::scenario) fn scenario_split(
+        &self,
+        split: &Split,
+    ) -> Result<Scenario, ScenarioError> {
+        let header = Ctx {
+            src: self.src,
+            file: self.file,
+            map: SpanMap::Header(split),
+        };
+        let mut raw: raw::RawScenario =
+            toml::from_str(&split.header).map_err(|e| chunk_error(&e))?;
+        if (split.n_followers > 0 && !raw.follower.is_empty())
+            || (!split.attacks.is_empty() && !raw.attack.is_empty())
+        {
+            return Err(split_mismatch("blocks in the header document"));
+        }
+        for c in &split.edges {
+            let text = format!("[{}]", &self.src[c.range.clone()]);
+            let de = toml::de::ValueDeserializer::parse(&text).map_err(|e| chunk_error(&e))?;
+            let edges: Vec<Spanned<raw::RawEdge>> =
+                serde::Deserialize::deserialize(de).map_err(|e| chunk_error(&e))?;
+            raw.graph.get_mut().edges.extend(edges);
+        }
+        header.scenario(raw, Some((self, split)))
+    }
+
+    /// Validates a parsed scenario; `split` (the file's context and its
+    /// split) supplies the followers and attacks when they were cut out.
+    fn scenario(
+        &self,
+        raw: raw::RawScenario,
+        split: Option<(&Ctx<'_>, &Split)>,
+    ) -> Result<Scenario, ScenarioError> {
         if *raw.version.get_ref() != 1 {
             return Err(self.err(
                 raw.version.span(),
@@ -450,7 +562,8 @@ impl Ctx<'_> {
         let z = r.nrows();
 
         // Followers first: their count N fixes the leaders' labels.
-        let n = raw.follower.len();
+        let blocks = split.filter(|(_, sp)| sp.n_followers > 0);
+        let n = blocks.map_or(raw.follower.len(), |(_, sp)| sp.n_followers);
         if n == 0 {
             return Err(self.err(
                 0..0,
@@ -459,7 +572,34 @@ impl Ctx<'_> {
             ));
         }
         let gains = self.gains(raw.gains.as_ref().map(Spanned::get_ref))?;
-        let followers = self.followers(&raw, &gains, z)?;
+        let followers = match blocks {
+            None => self.followers(&raw, &gains, z)?,
+            Some((file, sp)) => {
+                let types = agents::Types {
+                    ctx: self,
+                    types: &raw.follower_type,
+                };
+                let mut seen = vec![false; n];
+                let mut followers = Vec::with_capacity(n);
+                for c in &sp.followers {
+                    let part: raw::RawFollowers =
+                        toml::from_str(&file.src[c.range.clone()]).map_err(|e| chunk_error(&e))?;
+                    let ctx = file.chunk(c);
+                    for f in &part.follower {
+                        if followers.len() == n {
+                            return Err(split_mismatch("more followers than blocks"));
+                        }
+                        let k = followers.len();
+                        followers.push(ctx.follower(k, f, &types, &gains, z, &mut seen)?);
+                    }
+                }
+                if followers.len() != n {
+                    return Err(split_mismatch("fewer followers than blocks"));
+                }
+                followers.sort_unstable_by_key(|f| f.id);
+                followers
+            }
+        };
         let leaders = self.leaders(&raw.leader, n, l)?;
         let m_leaders = raw.leader.len();
         let graph = self.graph(raw.graph.get_ref(), n, m_leaders)?;
@@ -467,6 +607,16 @@ impl Ctx<'_> {
         let mut attacks = Vec::with_capacity(raw.attack.len());
         for (k, at) in raw.attack.iter().enumerate() {
             attacks.push(self.attack(at, k, &followers, l)?);
+        }
+        if let Some((file, sp)) = split {
+            for c in &sp.attacks {
+                let part: raw::RawAttacks =
+                    toml::from_str(&file.src[c.range.clone()]).map_err(|e| chunk_error(&e))?;
+                let ctx = file.chunk(c);
+                for at in &part.attack {
+                    attacks.push(ctx.attack(at, attacks.len(), &followers, l)?);
+                }
+            }
         }
         let simulation = self.simulation(raw.simulation.as_ref())?;
         let integrator = self.integrator(raw.integrator.as_ref())?;
@@ -476,7 +626,7 @@ impl Ctx<'_> {
             name: raw.name.unwrap_or_else(|| "unnamed".to_owned()),
             description: raw.description.unwrap_or_default(),
             file: self.file.to_owned(),
-            source: self.src.to_owned(),
+            source: std::sync::Arc::from(self.src),
             s,
             r,
             leaders,
