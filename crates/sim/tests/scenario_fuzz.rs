@@ -131,6 +131,11 @@ proptest! {
         let n_lines = src.lines().count().max(1);
         match Scenario::from_toml_str(&src, "mutated.toml") {
             Ok(s) => {
+                // The split reader accepts only what the whole-document parse
+                // accepts, and gives the same scenario (its errors are that
+                // parse's by construction).
+                let whole = Scenario::from_toml_str_whole(&src, "mutated.toml");
+                prop_assert!(whole.as_ref() == Ok(&s), "split and whole parses differ: {whole:?}");
                 let _ = assumption_report(&s);
                 let _ = design_all(&s);
             }

@@ -61,7 +61,7 @@ pub struct McapRecorder {
     /// (`{"t":`, then `,"<column>":` for each column).
     ids: Vec<u16>,
     sequence: Vec<u32>,
-    keys: Vec<Vec<String>>,
+    keys: std::sync::Arc<Vec<Vec<String>>>,
     json: String,
     row: FormattedRow,
     finished: bool,
@@ -123,7 +123,7 @@ impl McapRecorder {
             channels: Vec::new(),
             ids: Vec::new(),
             sequence: Vec::new(),
-            keys: Vec::new(),
+            keys: std::sync::Arc::default(),
             json: String::with_capacity(1024),
             row: FormattedRow::default(),
             finished: false,
@@ -268,7 +268,7 @@ impl McapRecorder {
     /// for encoding messages on another thread ([`JsonKeys::encode`], then
     /// [`write_json`](Self::write_json)).
     pub(crate) fn json_keys(&self) -> JsonKeys {
-        JsonKeys(self.keys.clone())
+        JsonKeys(std::sync::Arc::clone(&self.keys))
     }
 
     /// Writes a row already formatted (`row` holds `t` and `values`, and was
@@ -338,7 +338,8 @@ fn encode_json(keys: &[String], values: &[f64], row: &FormattedRow, out: &mut St
 
 /// The JSON key prefixes of a started [`McapRecorder`]'s channels.
 #[derive(Debug, Clone)]
-pub(crate) struct JsonKeys(Vec<Vec<String>>);
+/// Shared with the recorder (not copied: one key per column).
+pub(crate) struct JsonKeys(std::sync::Arc<Vec<Vec<String>>>);
 
 impl JsonKeys {
     /// Appends the JSON message of a formatted row of `channel` to `out`
@@ -394,6 +395,7 @@ impl Recorder for McapRecorder {
             })
             .map_err(|e| self.mcap_err(e))?;
         }
+        let mut all_keys = Vec::with_capacity(channels.len());
         for ch in channels {
             let schema = Self::json_schema(ch, self.extras.kind);
             let sid = w
@@ -414,8 +416,9 @@ impl Recorder for McapRecorder {
                 let quoted = serde_json::Value::String(c.clone()).to_string();
                 keys.push(format!(",{quoted}:"));
             }
-            self.keys.push(keys);
+            all_keys.push(keys);
         }
+        self.keys = std::sync::Arc::new(all_keys);
         self.channels = channels.to_vec();
         self.writer = Some(w);
         Ok(())

@@ -51,6 +51,13 @@
 //! `t` (`"type": "number"`) and each column (`"type": ["number", "null"]`), all
 //! required; with [`McapExtras::kind`] each property also has a
 //! `description` (what the column holds, [`describe_column`]) and a `unit`.
+//! A channel of more than [`SCHEMA_PATTERN_COLUMNS`] (1024) columns (a large
+//! swarm's trajectory: ≈ 22 per follower) describes each family of indexed
+//! columns once instead, under `patternProperties` (`"^x(_[0-9]+){2}$"` for
+//! `x_I_K`, with the family's unit and the first column's description as an
+//! example); `properties` then holds `t` and the unindexed columns, and
+//! `required` still lists every column. The schema is written as text (keys
+//! in sorted order, as a JSON object map gives them).
 //! Foxglove plots such channels directly (`/metrics.dist_1` etc.).
 //! The file is chunked with zstd-compressed chunks (level 1: on the paper's
 //! run it cut the whole process from 118 to 80 ms median and the file from
@@ -132,7 +139,9 @@ pub use crate::record::csv::CsvRecorder;
 pub use crate::record::error::RecordError;
 pub use crate::record::lock::{LOCK_FILE_NAME, LockHolder, OutputLock};
 pub use crate::record::manifest::{Manifest, ManifestEntry, Verification, verify, write_manifest};
-pub use crate::record::mcap_file::{MCAP_FILE_NAME, McapExtras, McapRecorder};
+pub use crate::record::mcap_file::{
+    MCAP_FILE_NAME, McapExtras, McapRecorder, SCHEMA_PATTERN_COLUMNS,
+};
 pub use crate::record::memory::{ChannelData, MemoryRecorder};
 pub use crate::record::meta::{
     ColumnInfo, DataKind, MetaIntegrator, RunMeta, describe_column, serialize_labelled_dgs,
