@@ -329,8 +329,10 @@ pub fn generate_scenario(n: usize, seed: u64) -> String {
 
 /// The scenario [`generate_scenario`]`(n, seed)` describes, built in memory:
 /// equal (`==`) to `Scenario::from_toml_str(&generate_scenario(n, seed), file)`
-/// (tested), without the text (≈ 250 bytes per follower) and its parse
-/// (≈ 20 KB per follower peak at N = 10⁵). The fixed part (exosystem, types,
+/// (tested), without the text (≈ 630 bytes per follower) and its parse
+/// (`paboc check` of the text peaks at 3.7 KiB per follower at N = 10⁵ with
+/// the split reader, 19.3 KiB with the whole-document parse it replaced).
+/// The fixed part (exosystem, types,
 /// gains, masks, settings) is parsed from a three-follower document of the
 /// same header; followers, graph and attacks are filled in directly. The
 /// construction is valid by design (see the module docs), so the validator's
