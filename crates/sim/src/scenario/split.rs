@@ -148,7 +148,8 @@ pub(super) fn split(src: &str) -> Option<Split> {
             }
             TokenKind::LeftSquareBracket | TokenKind::LeftCurlyBracket => {
                 content = true;
-                if depth == 0 && after_eq && in_graph && key.trim() == "edges" {
+                let array = tok.kind() == TokenKind::LeftSquareBracket;
+                if depth == 0 && after_eq && array && in_graph && key.trim() == "edges" {
                     if edges.is_some() {
                         return None;
                     }

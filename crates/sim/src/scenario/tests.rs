@@ -351,6 +351,14 @@ fn follower_tables_outside_the_blocks_are_not_split_apart() {
         Some(err_of(&bad)),
         Scenario::from_toml_str_whole(&bad, "test.toml").err()
     );
+    // An inline table for `edges` is the whole-document parse's type error.
+    let start = src.find("edges = [").unwrap() + "edges = ".len();
+    let end = start + src[start..].find("\n]\n").unwrap() + 2;
+    let bad = format!("{}{{}}{}", &src[..start], &src[end..]);
+    assert_eq!(
+        Some(err_of(&bad)),
+        Scenario::from_toml_str_whole(&bad, "test.toml").err()
+    );
     // Quoted headers are the same arrays of tables.
     let quoted = src.replace("[[follower]]", "[[\"follower\"]]");
     let s = Scenario::from_toml_str(&quoted, "t.toml").unwrap();
