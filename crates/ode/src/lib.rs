@@ -80,7 +80,9 @@
 //! column colouring when [`OdeSystem::sparsity`] gives a pattern.
 //!
 //! **Linear algebra** (`linear.rs`) behind [`LinearSolver`]: [`DenseLu`] (partial pivoting,
-//! `n³/3` flops per factorisation, sparse triangular solves on the factors' non-zeros),
+//! `n³/3` flops per factorisation, sparse triangular solves on the factors' non-zeros; for a
+//! sparse J a static-pattern path eliminates only the filled pattern's entries with
+//! threshold-tested diagonal pivots and falls back to partial pivoting),
 //! [`SparseLu`] (faer, COLAMD ordering, symbolic factorisation reused; the Jacobian is then
 //! stored on the pattern), [`IluGmres`] (`krylov.rs`: restarted GMRES(20) right-preconditioned
 //! with ILU(0) on the pattern, no fill, relative residual 10⁻¹⁰; a solve that misses its
@@ -88,7 +90,9 @@
 //! [`AutoLu::SPARSE_FROM`] unknowns, sparse LU below [`AutoLu::GMRES_FROM`], GMRES from there;
 //! [`LinearChoice`] overrides). Iterative solves are counted in [`Stats::linear_iterations`].
 //!
-//! All work arrays live in the [`Solver`]; a step allocates nothing.
+//! All work arrays live in the [`Solver`]; a step allocates nothing (except that
+//! [`DenseLu`]'s symbolic pass, run on the first factorisation, runs again and may allocate
+//! when a Jacobian has a non-zero outside the pattern seen so far).
 //!
 //! # Example: stepping to a stop time, with dense output
 //! ```
