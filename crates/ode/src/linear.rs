@@ -103,7 +103,11 @@ pub struct DenseLu {
     u_ptr: Vec<usize>,
     u_row: Vec<usize>,
     u_val: Vec<f64>,
-    u_diag: Vec<f64>,
+    /// Reciprocals of U's diagonal (a multiply in the solve instead of a division on its
+    /// critical path).
+    u_inv: Vec<f64>,
+    /// Whether the last factorisation exchanged rows (the static-pattern path never does).
+    pivoted: bool,
     /// Scratch of [`LinearSolver::factor`]: positions of the current column's multipliers
     /// that are non-zero.
     l_nz: Vec<usize>,
@@ -223,7 +227,7 @@ impl DenseLu {
         let lu = &self.lu;
         self.l_ptr.clear();
         self.u_ptr.clear();
-        self.u_diag.clear();
+        self.u_inv.clear();
         self.l_ptr.push(0);
         self.u_ptr.push(0);
         let (mut nl, mut nu) = (0, 0);
@@ -239,7 +243,7 @@ impl DenseLu {
                 self.l_val[nl] = v;
                 nl += usize::from(v != 0.0);
             }
-            self.u_diag.push(col[k]);
+            self.u_inv.push(1.0 / col[k]);
             self.l_ptr.push(nl);
             self.u_ptr.push(nu);
         }
@@ -321,7 +325,7 @@ impl DenseLu {
         // The factors' non-zeros by the pattern's lists, rows in their natural order.
         self.l_ptr.clear();
         self.u_ptr.clear();
-        self.u_diag.clear();
+        self.u_inv.clear();
         self.l_ptr.push(0);
         self.u_ptr.push(0);
         let (mut nl, mut nu) = (0, 0);
@@ -337,11 +341,12 @@ impl DenseLu {
                 self.l_val[nl] = col[i];
                 nl += usize::from(col[i] != 0.0);
             }
-            self.u_diag.push(col[k]);
+            self.u_inv.push(1.0 / col[k]);
             self.l_ptr.push(nl);
             self.u_ptr.push(nu);
             self.piv[k] = k;
         }
+        self.pivoted = false;
         true
     }
 
@@ -377,7 +382,7 @@ impl LinearSolver for DenseLu {
             self.fixed = FixedPattern::default();
             self.l_ptr.reserve(n + 1);
             self.u_ptr.reserve(n + 1);
-            self.u_diag.reserve(n);
+            self.u_inv.reserve(n);
         }
         if let Some(m) = jac.as_dense() {
             if !self.fixed.off && self.factor_fixed(m.as_slice(), shift) {
@@ -454,30 +459,33 @@ impl LinearSolver for DenseLu {
                 }
             }
         }
+        self.pivoted = self.piv.iter().enumerate().any(|(k, &p)| p != k);
         self.compress();
         Ok(())
     }
 
     fn solve_in_place(&self, b: &mut [f64]) {
         let n = self.n;
-        for k in 0..n {
-            b.swap(k, self.piv[k]);
+        if self.pivoted {
+            for k in 0..n {
+                b.swap(k, self.piv[k]);
+            }
         }
-        for k in 0..n {
+        for (k, w) in self.l_ptr.windows(2).enumerate() {
             let bk = b[k];
             if bk != 0.0 {
-                let r = self.l_ptr[k]..self.l_ptr[k + 1];
-                for (&i, &l) in self.l_row[r.clone()].iter().zip(&self.l_val[r]) {
+                let (rows, vals) = (&self.l_row[w[0]..w[1]], &self.l_val[w[0]..w[1]]);
+                for (&i, &l) in rows.iter().zip(vals) {
                     b[i] -= l * bk;
                 }
             }
         }
-        for k in (0..n).rev() {
-            b[k] /= self.u_diag[k];
-            let bk = b[k];
+        for (k, w) in self.u_ptr.windows(2).enumerate().rev() {
+            let bk = b[k] * self.u_inv[k];
+            b[k] = bk;
             if bk != 0.0 {
-                let r = self.u_ptr[k]..self.u_ptr[k + 1];
-                for (&i, &u) in self.u_row[r.clone()].iter().zip(&self.u_val[r]) {
+                let (rows, vals) = (&self.u_row[w[0]..w[1]], &self.u_val[w[0]..w[1]]);
+                for (&i, &u) in rows.iter().zip(vals) {
                     b[i] -= u * bk;
                 }
             }
