@@ -218,11 +218,22 @@ const SPARSE_UPDATE_RATIO: usize = 3;
 
 impl DenseLu {
     /// Gathers the non-zeros of the factors (O(n²), no allocation once the buffers have grown).
+    fn compress(&mut self) {
+        let n = self.n;
+        self.compress_by(|k| 0..k, |k| k + 1..n);
+    }
+
+    /// Gathers the factors' non-zeros among the candidate rows of each column `k`: `upper(k)`
+    /// above the diagonal (for U), `lower(k)` below it (for L), each in increasing order.
     ///
     /// Branch-free compaction: every entry is written at the next free slot and the slot is
     /// kept only when the entry is non-zero (the buffers hold full triangles, so the write is
     /// always in range); a data-dependent branch per entry cost more than the eliminations.
-    fn compress(&mut self) {
+    fn compress_by<A, B>(&mut self, upper: impl Fn(usize) -> A, lower: impl Fn(usize) -> B)
+    where
+        A: Iterator<Item = usize>,
+        B: Iterator<Item = usize>,
+    {
         let n = self.n;
         let lu = &self.lu;
         self.l_ptr.clear();
@@ -233,15 +244,15 @@ impl DenseLu {
         let (mut nl, mut nu) = (0, 0);
         for k in 0..n {
             let col = &lu[k * n..(k + 1) * n];
-            for (i, &v) in col[..k].iter().enumerate() {
+            for i in upper(k) {
                 self.u_row[nu] = i;
-                self.u_val[nu] = v;
-                nu += usize::from(v != 0.0);
+                self.u_val[nu] = col[i];
+                nu += usize::from(col[i] != 0.0);
             }
-            for (i, &v) in col[k + 1..].iter().enumerate() {
-                self.l_row[nl] = k + 1 + i;
-                self.l_val[nl] = v;
-                nl += usize::from(v != 0.0);
+            for i in lower(k) {
+                self.l_row[nl] = i;
+                self.l_val[nl] = col[i];
+                nl += usize::from(col[i] != 0.0);
             }
             self.u_inv.push(1.0 / col[k]);
             self.l_ptr.push(nl);
@@ -323,28 +334,18 @@ impl DenseLu {
             }
         }
         // The factors' non-zeros by the pattern's lists, rows in their natural order.
-        self.l_ptr.clear();
-        self.u_ptr.clear();
-        self.u_inv.clear();
-        self.l_ptr.push(0);
-        self.u_ptr.push(0);
-        let (mut nl, mut nu) = (0, 0);
-        for k in 0..n {
-            let col = &lu[k * n..(k + 1) * n];
-            for &i in &fp.uc_rows[fp.uc_start[k]..fp.uc_start[k + 1]] {
-                self.u_row[nu] = i;
-                self.u_val[nu] = col[i];
-                nu += usize::from(col[i] != 0.0);
-            }
-            for &i in &fp.l_rows[fp.l_start[k]..fp.l_start[k + 1]] {
-                self.l_row[nl] = i;
-                self.l_val[nl] = col[i];
-                nl += usize::from(col[i] != 0.0);
-            }
-            self.u_inv.push(1.0 / col[k]);
-            self.l_ptr.push(nl);
-            self.u_ptr.push(nu);
-            self.piv[k] = k;
+        let fp = std::mem::take(&mut self.fixed);
+        self.compress_by(
+            |k| {
+                fp.uc_rows[fp.uc_start[k]..fp.uc_start[k + 1]]
+                    .iter()
+                    .copied()
+            },
+            |k| fp.l_rows[fp.l_start[k]..fp.l_start[k + 1]].iter().copied(),
+        );
+        self.fixed = fp;
+        for (k, p) in self.piv.iter_mut().enumerate() {
+            *p = k;
         }
         self.pivoted = false;
         true
