@@ -15,6 +15,10 @@ use crate::record::{
 
 /// Rows per batch handed to the background thread.
 const BATCH_ROWS: usize = 64;
+/// A batch is also handed over once its data (values, or encoded JSON) reaches this many
+/// bytes, so the rows in flight stay bounded in memory for wide rows too: at N = 10⁴
+/// followers a metrics row is ≈ 0.5 MB of JSON, and 64-row batches held ≈ 110 MB.
+const BATCH_BYTES: usize = 1 << 20;
 /// Batches in flight between the caller and the background thread.
 const QUEUE_BATCHES: usize = 4;
 
@@ -39,11 +43,12 @@ const QUEUE_BATCHES: usize = 4;
 /// With [`background(true)`](CsvMcapRecorder::background) the text
 /// conversion and the writes run on a thread of their own, so the caller
 /// (the integration loop) only copies each row into a batch of
-/// 64 rows; at most 4 batches are queued (the caller waits when the writer
-/// falls behind, memory stays bounded). That thread formats the numbers,
-/// writes the CSV files and encodes the MCAP messages; a second thread
-/// compresses and writes `run.mcap` (batches of 64 messages, at most 4
-/// queued), so that compression overlaps the formatting. What changes for the caller:
+/// 64 rows or 1 MiB of values, whichever comes first; at most 4 batches are
+/// queued (the caller waits when the writer falls behind, memory stays
+/// bounded). That thread formats the numbers, writes the CSV files and encodes
+/// the MCAP messages; a second thread compresses and writes `run.mcap`
+/// (batches of 64 messages or 1 MiB of JSON, at most 4 queued), so that
+/// compression overlaps the formatting. What changes for the caller:
 ///
 /// - [`start`](Recorder::start) opens the files on the calling thread, so
 ///   a missing directory is reported there as before;
@@ -185,7 +190,7 @@ struct MessageBatch {
 
 /// The formatting thread's side of the MCAP thread: the rows' JSON messages
 /// are encoded here (reusing the CSV digits) and handed over in batches of
-/// [`BATCH_ROWS`], at most [`QUEUE_BATCHES`] in flight; the MCAP thread
+/// [`BATCH_ROWS`] or [`BATCH_BYTES`], at most [`QUEUE_BATCHES`] in flight; the MCAP thread
 /// compresses and writes them (zstd is the largest single cost of a run's
 /// recording, so it runs beside the number formatting instead of after it).
 #[derive(Debug)]
@@ -228,7 +233,7 @@ impl McapStage {
         self.keys.encode(channel, values, row, &mut self.batch.json);
         let end = self.batch.json.len();
         self.batch.messages.push((channel, log_time, end));
-        if self.batch.messages.len() >= BATCH_ROWS {
+        if self.batch.messages.len() >= BATCH_ROWS || self.batch.json.len() >= BATCH_BYTES {
             return self.send();
         }
         Ok(())
@@ -376,7 +381,9 @@ impl Worker {
         }
         self.batch.rows.push((channel, t, log_time, values.len()));
         self.batch.values.extend_from_slice(values);
-        if self.batch.rows.len() >= BATCH_ROWS {
+        if self.batch.rows.len() >= BATCH_ROWS
+            || self.batch.values.len() * std::mem::size_of::<f64>() >= BATCH_BYTES
+        {
             return self.send();
         }
         Ok(())

@@ -1018,6 +1018,40 @@ fn combined_recorder_writes_the_same_files_as_the_pair() {
     }
 }
 
+/// Rows wide enough that a batch is handed over by its size (1 MiB of values
+/// or of JSON) long before 64 rows: the background recorder still writes the
+/// pair's bytes, every row in order.
+#[test]
+fn combined_recorder_with_wide_rows_writes_the_same_files_as_the_pair() {
+    let cols: Vec<String> = (0..40_000).map(|i| format!("x_{i}")).collect();
+    let spec = || vec![ChannelSpec::new("trajectory", cols.iter().cloned())];
+    let rows: Vec<Vec<f64>> = (0..9)
+        .map(|k| random_values(cols.len(), 10 + k as u64))
+        .collect();
+    let a = TempDir::new("wide-comb");
+    let b = TempDir::new("wide-pair");
+    let mut comb = CsvMcapRecorder::new(a.path()).background(true);
+    comb.start(&spec()).unwrap();
+    let mut pair = MultiRecorder::new()
+        .with(Box::new(CsvRecorder::new(b.path())))
+        .with(Box::new(McapRecorder::new(b.path())));
+    pair.start(&spec()).unwrap();
+    for (k, v) in rows.iter().enumerate() {
+        let t = k as f64 * 0.5;
+        comb.record(0, t, v).unwrap();
+        pair.record(0, t, v).unwrap();
+    }
+    comb.finish().unwrap();
+    pair.finish().unwrap();
+    for f in ["trajectory.csv", "run.mcap"] {
+        let x = std::fs::read(a.path().join(f)).unwrap();
+        let y = std::fs::read(b.path().join(f)).unwrap();
+        assert!(x == y, "{f} differs");
+    }
+    let csv = std::fs::read_to_string(a.path().join("trajectory.csv")).unwrap();
+    assert_eq!(csv.lines().count(), 1 + rows.len());
+}
+
 fn combined_same_files_as_pair(background: bool) {
     let a = TempDir::new("comb");
     let b = TempDir::new("pair");
