@@ -108,9 +108,6 @@ pub struct DenseLu {
     u_inv: Vec<f64>,
     /// Whether the last factorisation exchanged rows (the static-pattern path never does).
     pivoted: bool,
-    /// Scratch of [`LinearSolver::factor`]: positions of the current column's multipliers
-    /// that are non-zero.
-    l_nz: Vec<usize>,
     /// The static-pattern path (diagonal pivots on a precomputed fill pattern).
     fixed: FixedPattern,
 }
@@ -210,11 +207,6 @@ impl FixedPattern {
         }
     }
 }
-
-/// A column update of [`DenseLu`] goes through the multipliers' non-zero positions when they
-/// are fewer than 1/`SPARSE_UPDATE_RATIO` of the column (a gathered update costs about as
-/// much per entry as this many contiguous, vectorised ones).
-const SPARSE_UPDATE_RATIO: usize = 3;
 
 impl DenseLu {
     /// Gathers the non-zeros of the factors (O(n²), no allocation once the buffers have grown).
@@ -379,7 +371,6 @@ impl LinearSolver for DenseLu {
             for v in [&mut self.l_val, &mut self.u_val] {
                 *v = vec![0.0; tri];
             }
-            self.l_nz = vec![0; n];
             self.fixed = FixedPattern::default();
             self.l_ptr.reserve(n + 1);
             self.u_ptr.reserve(n + 1);
@@ -430,32 +421,11 @@ impl LinearSolver for DenseLu {
                 *v *= inv;
             }
             let colk = &colk[k + 1..];
-            // The multipliers' non-zeros: the closed loop's iteration matrix is sparse, so most
-            // columns of L hold a few entries and the update touches only those rows (same
-            // products and differences as the dense loop; skipped terms are exact zeros).
-            let mut nnz = 0;
-            for (i, &l) in colk.iter().enumerate() {
-                self.l_nz[nnz] = i;
-                nnz += usize::from(l != 0.0);
-            }
-            if nnz * SPARSE_UPDATE_RATIO < colk.len() {
-                let nz = &self.l_nz[..nnz];
-                for colj in right.chunks_exact_mut(n) {
-                    let akj = colj[k];
-                    if akj != 0.0 {
-                        let below = &mut colj[k + 1..];
-                        for &i in nz {
-                            below[i] -= colk[i] * akj;
-                        }
-                    }
-                }
-            } else {
-                for colj in right.chunks_exact_mut(n) {
-                    let akj = colj[k];
-                    if akj != 0.0 {
-                        for (x, l) in colj[k + 1..].iter_mut().zip(colk) {
-                            *x -= l * akj;
-                        }
+            for colj in right.chunks_exact_mut(n) {
+                let akj = colj[k];
+                if akj != 0.0 {
+                    for (x, l) in colj[k + 1..].iter_mut().zip(colk) {
+                        *x -= l * akj;
                     }
                 }
             }

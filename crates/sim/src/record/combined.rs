@@ -188,6 +188,17 @@ struct MessageBatch {
     json: String,
 }
 
+/// Waits for a background thread (once: later calls return `Ok`) and returns
+/// its result, or `panicked` as [`RecordError::State`] if it panicked.
+fn join_worker(
+    handle: &mut Option<JoinHandle<Result<(), RecordError>>>,
+    panicked: &'static str,
+) -> Result<(), RecordError> {
+    handle.take().map_or(Ok(()), |h| {
+        h.join().unwrap_or(Err(RecordError::State(panicked)))
+    })
+}
+
 /// The formatting thread's side of the MCAP thread: the rows' JSON messages
 /// are encoded here (reusing the CSV digits) and handed over in batches of
 /// [`BATCH_ROWS`] or [`BATCH_BYTES`], at most [`QUEUE_BATCHES`] in flight; the MCAP thread
@@ -270,12 +281,7 @@ impl McapStage {
     /// return `Ok`.
     fn join(&mut self) -> Result<(), RecordError> {
         self.tx = None;
-        match self.handle.take() {
-            None => Ok(()),
-            Some(h) => h
-                .join()
-                .unwrap_or(Err(RecordError::State("the MCAP thread panicked"))),
-        }
+        join_worker(&mut self.handle, "the MCAP thread panicked")
     }
 }
 
@@ -424,12 +430,7 @@ impl Worker {
     /// later calls return `Ok`.
     fn join(&mut self) -> Result<(), RecordError> {
         self.tx = None;
-        match self.handle.take() {
-            None => Ok(()),
-            Some(h) => h
-                .join()
-                .unwrap_or(Err(RecordError::State("the recording thread panicked"))),
-        }
+        join_worker(&mut self.handle, "the recording thread panicked")
     }
 }
 
